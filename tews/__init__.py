@@ -11,18 +11,36 @@ __version__ = "0.1.0"
 
 import os as _os
 
-# How Numba's OpenMP threads (the parallel 2D loops) wait between parallel regions; libgomp
-# reads this when Numba first launches its threads, so it is set before anything compiles (a
-# user's own setting wins). Measured on the 2-core test box (thacker-2d, 1264 particles):
-# - GNU libgomp's default spins 300,000 times before sleeping: under a load average of 7, 13.5 s
-#   with 2 spinning threads against 2.1 s passive and 1.4 s on one thread;
-# - a short spin (GOMP_SPINCOUNT=10000, ~10 us) wins on a quiet machine (a velocity kick over
-#   2,673 particles: 3 us against 70 us passive, whose futex wake-up costs ~65 us per region),
-#   but loses 2-4x under a load average of 8 (849 steps: 6.0-11.7 s against 2.8-3.3 s passive).
-# So: passive, and the 2D step keeps only its heavy loops parallel (depth solve, pair forces,
-# correction, structures, slides): one or two wake-ups per step, while the per-particle updates
-# (kicks, drift, sort copies, CFL, walls' guard, bed) run serially, a few microseconds each.
-_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# How Numba's OpenMP threads (the parallel 2D loops) wait between parallel regions. libgomp reads
+# this when Numba first launches its threads, so it is set at import, before anything runs, and
+# a user's own OMP_WAIT_POLICY or GOMP_SPINCOUNT wins. Measured on the 2-core test box:
+# - passive (sleep at once; a futex wake-up costs ~65-170 us per region, two or three regions
+#   per step): dam break on the column 1.87-2.07 s on 2 threads, quiet machine;
+# - a short spin (GOMP_SPINCOUNT=100000, a fraction of a millisecond to a few ms before
+#   sleeping, so a step's regions find the threads awake): 1.46-1.48 s on the same quiet machine
+#   (one thread: 2.35-2.42 s);
+# - but spinning threads take the cores from other busy processes: under a load average of 7-8,
+#   2 spinning threads were 2-6x slower than passive ones (thacker-2d 13.5 s against 2.1 s with
+#   libgomp's default 300,000 spins; 849 steps 6.0-11.7 s against 2.8-3.3 s with 10,000).
+# So: spin when the machine is quiet as tews is imported (1-minute load average below half the
+# cores), sleep otherwise. ``thread_wait_policy()`` says which was chosen.
+_THREAD_WAIT = "user"
+if "OMP_WAIT_POLICY" not in _os.environ and "GOMP_SPINCOUNT" not in _os.environ:
+    try:
+        _load = _os.getloadavg()[0]
+    except OSError:  # no load average on this platform: the safe choice
+        _load = float("inf")
+    if _load < 0.5 * (_os.cpu_count() or 1):
+        _os.environ["GOMP_SPINCOUNT"] = "100000"
+        _THREAD_WAIT = "spin"
+    else:
+        _os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+        _THREAD_WAIT = "passive"
+
+
+def thread_wait_policy() -> str:
+    """How the solver's threads wait between parallel regions: 'spin', 'passive' or 'user'."""
+    return _THREAD_WAIT
 
 from tews.errors import ScenarioError, SimulationError  # noqa: E402
 from tews.scenario import Scenario, load_scenario  # noqa: E402

@@ -40,6 +40,7 @@ import time
 # the OpenMP wait policy of the parallel 2D loops is set in tews/__init__.py
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import xarray as xr
 
@@ -566,6 +567,8 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "n_boundary_particles": int(run.extra["n_boundary_particles"]),
         "n_steps": int(run.steps),
         "wall_time_s": float(loop_seconds),
+        "solver_threads": int(numba.get_num_threads()),
+        "solver_thread_wait": tews.thread_wait_policy(),
         "compile_time_s": float(compile_seconds),
         "effects": json.dumps({k: v for k, v in scenario.effects.items()}, sort_keys=True),
         "effects_ran": ",".join(k for k, v in scenario.effects.items() if v),
@@ -681,7 +684,6 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
 
 def save_checkpoint_2d(lp: _Loop2D, directory=None, tag: str = ""):
     """Write the 2D loop's current state as a checkpoint (tews.checkpoint); returns its path."""
-    import numba
 
     from tews import checkpoint as ck
 
@@ -712,7 +714,6 @@ def _restore_loop(lp: _Loop2D, path: str, arrays: dict, meta: dict) -> None:
     """Put a checkpoint's state into a loop freshly prepared for its scenario."""
     import warnings
 
-    import numba
 
     from tews import checkpoint as ck
 

@@ -153,18 +153,21 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
     srt = {k: np.ascontiguousarray(a[order]) for k, a in
            dict(x=x, y=y, u=u, v=v, vol=vol, h=h, d=d, a=alpha).items()}
     ring, dil = np.empty(nx * ny, dtype=np.int64), np.empty(nx * ny, dtype=np.int64)
-    cell_reach(srt["h"], n, start, nx, ny, 2.0, meta[G_INVC], ring, dil)
+    hmax = np.empty(nx * ny)
+    cell_reach(srt["h"], n, start, nx, ny, 2.0, meta[G_INVC], hmax, ring, dil)
     one, zero = np.ones(n), np.zeros(n)
+    # what the depth solve leaves per slot for the momentum equation
+    inv = (1.0 / srt["h"], np.sqrt(g * srt["d"]), 1.0 / srt["a"])
     results, before = [], nb.get_num_threads()
     try:
         for threads in (1, min(2, nb.config.NUMBA_NUM_THREADS)):
             nb.set_num_threads(threads)
             ax, ay, rate = np.zeros(n), np.zeros(n), np.zeros(n)
             pair_forces_2d(kind, g, va, ve, True, False, srt["x"], srt["y"], srt["u"], srt["v"],
-                           srt["vol"], srt["h"], srt["d"], srt["a"], one, zero, zero, one,
+                           srt["vol"], srt["h"], srt["d"], *inv, one, zero, zero, one,
                            np.ascontiguousarray(code[order]), order.copy(),
-                           np.ascontiguousarray(cell_of[order]), n, nx, ny, meta[G_INVC], start,
-                           ring, dil, ax, ay, rate)
+                           np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
+                           hmax, dil, ax, ay, rate)
             results.append((ax, ay, rate))
     finally:
         nb.set_num_threads(before)
@@ -180,9 +183,49 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
     code[:] = 0
     ax, ay, rate = np.zeros(n), np.zeros(n), np.zeros(n)
     pair_forces_2d(kind, g, va, ve, True, False, srt["x"], srt["y"], srt["u"], srt["v"],
-                   srt["vol"], srt["h"], srt["d"], srt["a"], one, zero, zero, one,
+                   srt["vol"], srt["h"], srt["d"], *inv, one, zero, zero, one,
                    np.zeros(n, dtype=np.int64), order.copy(),
-                   np.ascontiguousarray(cell_of[order]), n, nx, ny, meta[G_INVC], start,
-                   ring, dil, ax, ay, rate)
+                   np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
+                   hmax, dil, ax, ay, rate)
     assert abs(np.sum(vol * ax)) <= 1e-13 * np.sum(vol * np.abs(ax))
     assert abs(np.sum(vol * ay)) <= 1e-13 * np.sum(vol * np.abs(ay))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_depth_solve_on_a_random_cloud_is_the_brute_force_sum(seed):
+    """The depth solve's row-trimmed cell walk misses no partner: on a random cloud with
+    volumes over a factor 4 (h over a factor 2, with a few capped thin-film particles), every
+    converged depth equals the brute-force sum sum_j V_j W(r_ij, h_i) at its own h_i."""
+    from tews.core.cells import cell_grid, counting_sort
+    from tews.core.depth2d import depth_solve_2d
+
+    rng = np.random.default_rng(seed)
+    n = 500
+    x, y = rng.uniform(0.0, 1.0, n), rng.uniform(0.0, 0.7, n)
+    vol = 0.2 * (1.0 / 600.0) * rng.uniform(0.5, 2.0, n)  # ~600 particles per unit area, 0.2 m
+    kind = KERNEL_IDS["johnson"]
+    h_const = 1.3 * np.sqrt(vol)  # h = h_const / sqrt(d): 1.3 (V / d)^(1/2)
+    h_max = np.full(n, 10.0)
+    h_max[rng.choice(n, 5, replace=False)] = 0.02  # capped: the explicit sum at h_max
+    d0 = np.full(n, 0.2)
+    h0 = np.minimum(h_const / np.sqrt(d0), h_max)
+    meta, nx, ny = cell_grid(x, y, h0, n, n, 2.0, 4 * n + 64)
+    cell_of, order = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    start = np.empty(nx * ny + 1, dtype=np.int64)
+    counting_sort(x, y, n, meta, nx, ny, cell_of, order, start)
+    sx, sy, svol = (np.ascontiguousarray(a[order]) for a in (x, y, vol))
+    depth, h, alpha = d0.copy(), h0.copy(), np.ones(n)
+    out = [np.zeros(n) for _ in range(6)]
+    fails, _ = depth_solve_2d(kind, sx, sy, svol, np.zeros(n, dtype=np.int64), order.copy(),
+                              np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
+                              h_const, h_max, depth, h, alpha, 1e-12, 50, 9.81, *out)
+    assert fails == 0
+    for i in range(n):
+        brute = sum(vol[j] * kernel(kind, 2, float(np.hypot(x[i] - x[j], y[i] - y[j])),
+                                    float(h[i]))[0] for j in range(n))
+        assert abs(brute - depth[i]) <= 1e-9 * depth[i]
+    ed, eh, ea, einv_h, ec, einv_a = out
+    assert np.array_equal(ed, depth[order]) and np.array_equal(eh, h[order])
+    assert np.allclose(einv_h * eh, 1.0, rtol=1e-15, atol=0)
+    assert np.allclose(ec, np.sqrt(9.81 * ed), rtol=1e-15, atol=0)
+    assert np.allclose(einv_a * ea, 1.0, rtol=1e-15, atol=0)

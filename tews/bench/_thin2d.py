@@ -26,8 +26,8 @@ from tews.sources.landslide2d import add_slide_fields_2d
 
 from tews.core.integrator2d import (  # the shipped 2D step's slot layout
     ALPHA, AX, AY, C_CFL, C_DT, C_G, C_MANNING, C_TOL, C_VA, C_VE, C_XLO, C_YHI, DEPTH, E00,
-    E01, E10, E11, EA, ECELL, ECODE, ED, EH, ESRC, EU, EV, EVOL, EX, EY, F_CORR, F_FRICTION,
-    F_KERNEL, F_MAXIT, F_SLIDES, F_VISC, F_WALL_XLO, F_WALL_YHI, H, HCONST, HMAX,
+    E01, E10, E11, EA, EC, ECELL, ECODE, ED, EH, EIA, EIH, ESRC, EU, EV, EVOL, EX, EY, F_CORR,
+    F_FRICTION, F_KERNEL, F_MAXIT, F_SLIDES, F_VISC, F_WALL_XLO, F_WALL_YHI, H, HCONST, HMAX,
     ORDER, RATE, S_DEPTH_SOLVES, S_IMAGES, S_MAX_SPEED, S_MIN_DEPTH, S_NEWTON_FAIL,
     S_NEWTON_IT, TCELL, TCODE, TSRC, TX, TY, U, V, X, Y)
 GROW = ig.GROW
@@ -54,10 +54,10 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
                   cell_start)
     ig._fill_sorted(state, ext_f, ext_i, total)
     fails, its = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
-                                ext_i[ESRC], ext_i[ECELL], total, nx, ny, inv_c, cell_start,
+                                ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta, cell_start,
                                 state[HCONST], state[HMAX], state[DEPTH], state[H],
-                                state[ALPHA], config[C_TOL], flags[F_MAXIT], ext_f[ED],
-                                ext_f[EH], ext_f[EA])
+                                state[ALPHA], config[C_TOL], flags[F_MAXIT], g, ext_f[ED],
+                                ext_f[EH], ext_f[EA], ext_f[EIH], ext_f[EC], ext_f[EIA])
     stats[S_NEWTON_FAIL] += fails
     stats[S_NEWTON_IT] += its
     stats[S_DEPTH_SOLVES] += n
@@ -77,9 +77,10 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
                                ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11])
         ig._copy_to_images(ext_f, ext_i, total, True)
     # without the correction pair_forces_2d does not read E00..E11 (L = I)
+    cell_hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
-    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, inv_c, ring, dil)
+    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dil)
     ax = state[AX]
     ay = state[AY]
     bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
@@ -89,11 +90,10 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
                             -g, False)
     pair_forces_2d(kind, g, config[C_VA], config[C_VE], flags[F_VISC] == 1,
-                   flags[F_CORR] == 1, ext_f[EX],
-                   ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL], ext_f[EH], ext_f[ED],
-                   ext_f[EA], ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE],
-                   ext_i[ESRC], ext_i[ECELL], total, nx, ny, inv_c, cell_start, ring, dil,
-                   ax, ay, state[RATE])
+                   flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
+                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], ext_f[E00],
+                   ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
+                   total, nx, ny, meta, cell_start, cell_hmax, dil, ax, ay, state[RATE])
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)
     return 0, -1, total
 

@@ -106,7 +106,7 @@ def _repulsion(xi, yi, hi, di, ui, vi, gravity, bx, by, bnx, bny, dp):
     return a * bnx, a * bny
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, n, ax, ay,
                             force):
     """ax, ay += repulsion on every water particle near a structure; force[s] = (F_x, F_y).
@@ -123,7 +123,7 @@ def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, 
     for s in range(ns):
         force[s, 0] = 0.0
         force[s, 1] = 0.0
-        for i in nb.prange(n):
+        for i in range(n):
             cx[i] = 0.0
             cy[i] = 0.0
             xi = x[i]

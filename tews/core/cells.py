@@ -25,8 +25,20 @@ forces 1.38 -> 1.29 ms; a third of the support was slower again (the per-row ove
 mean: in the dam break on the column a tenth of the particles (the 0.01 m wet bed, h 5.5 times
 the column's) raised the mean h by half and the candidates per particle from ~60 to ~200.
 
+Beyond the cells i reaches itself (out to the dilated ring), a cell is walked only if its
+largest h reaches i: ``cell_distance2`` (a lower bound of the distance to its points) against
+(kappa ``cell_hmax``)^2. Trimming each row to the chord of the circle r < kappa h_i instead of
+the square was tried and measured slower (2026-12-14, dam break on the column at t = 0.6 s,
+thread CPU time on one thread: depth sweep 0.92 -> 1.02 ms, pair forces 1.37 -> 1.56 ms): the
+per-row square root and the split runs cost more than the candidates saved. What pays is what
+the loops do with a candidate: they keep it in a partner list without a branch (the in-or-out
+test is a coin toss for the branch predictor, ~2.5 candidates per partner) and evaluate the
+list in a second, predictable loop (tews.core.depth2d, tews.core.momentum2d).
+
 The walk itself is written inline in every loop that uses it (depth2d, momentum2d): a jitted
 call taking arrays costs ~100 ns of reference counting, more than the pair physics.
+``neighbours_cells`` is the same walk building explicit lists, checked against brute force in
+the tests.
 """
 from __future__ import annotations
 
@@ -98,9 +110,25 @@ def counting_sort(px, py, total, meta, nx, ny, cell_of, order, cell_start):
         fill[c] += 1
 
 
+@nb.njit(cache=True, inline="always")
+def cell_distance2(xi, yi, gx, gy, x0, y0, c):
+    """A lower bound of the squared distance from (xi, yi) to the points of cell (gx, gy).
+
+    The cell's band is [x0 + gx c, x0 + (gx + 1) c] in x (and so in y); each gap is shortened
+    by 1e-9 c because a point binned by int((x - x0) / c) may lie an ulp outside the band's
+    computed edges.
+    """
+    xb = x0 + gx * c
+    yb = y0 + gy * c
+    dx = max(max(xb - xi, xi - (xb + c)) - 1e-9 * c, 0.0)
+    dy = max(max(yb - yi, yi - (yb + c)) - 1e-9 * c, 0.0)
+    return dx * dx + dy * dy
+
+
 @nb.njit(cache=True)
-def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, ring, dilated):
-    """ring[c] = ceil(kappa max h in c / cell side); dilated = max of ring over the K-block.
+def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dilated):
+    """cell_hmax[c] = max h in c, ring[c] = ceil(kappa cell_hmax / cell side), dilated = max of
+    ring over the K-block.
 
     Returns K, the largest ring.
     """
@@ -110,6 +138,7 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, ring, dilated)
         hm = 0.0
         for s in range(cell_start[c], cell_start[c + 1]):
             hm = max(hm, sorted_h[s])
+        cell_hmax[c] = hm
         r = int(math.ceil(kappa * hm * inv_c)) if hm > 0.0 else 0
         ring[c] = r
         big = max(big, r)
@@ -149,25 +178,31 @@ def neighbours_cells(px, py, h, total, kappa, symmetric):
     sh = np.empty(total)
     for s in range(total):
         sh[s] = h[order[s]]
+    hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
-    inv_c = meta[G_INVC]
-    cell_reach(sh, total, start, nx, ny, kappa, inv_c, ring, dil)
+    x0, y0, c, inv_c = meta[G_XMIN], meta[G_YMIN], meta[G_C], meta[G_INVC]
+    cell_reach(sh, total, start, nx, ny, kappa, inv_c, hmax, ring, dil)
     counts = np.zeros(total, dtype=np.int64)
     out = []
     for i in range(total):
         ci = cell_of[i]
         cx = ci % nx
         cy = ci // nx
-        ki = int(math.ceil(kappa * h[i] * inv_c))
-        kk = max(ki, dil[ci]) if symmetric else ki
+        radius = kappa * h[i]
+        kk = max(int(math.ceil(radius * inv_c)), dil[ci]) if symmetric else \
+            int(math.ceil(radius * inv_c))
         found = []
+        ki = int(math.ceil(radius * inv_c))
         for gy in range(max(cy - kk, 0), min(cy + kk, ny - 1) + 1):
             for gx in range(max(cx - kk, 0), min(cx + kk, nx - 1) + 1):
                 cc = gy * nx + gx
-                m = max(abs(gx - cx), abs(gy - cy))
-                if m > ki and (not symmetric or m > ring[cc]):
-                    continue
+                if max(abs(gx - cx), abs(gy - cy)) > ki:
+                    # beyond the cells i reaches: only a cell whose largest h reaches i
+                    reach_c = kappa * hmax[cc]
+                    if not symmetric or (cell_distance2(px[i], py[i], gx, gy, x0, y0, c)
+                                         >= reach_c * reach_c):
+                        continue
                 for s in range(start[cc], start[cc + 1]):
                     j = order[s]
                     if j == i:

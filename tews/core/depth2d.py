@@ -20,8 +20,15 @@ guard is the 1D one (tews.core.depth): h is bounded by h_max_i = h0_i / min_dept
 a bounded particle's depth is the explicit sum at h_max and alpha = 1. Steps are limited to a
 factor 2 either way; a particle not converged after ``max_iter`` iterations is counted.
 
-The loop runs in parallel over the particles of the extended, cell-sorted arrays (images are
-skipped: they copy their parent's result afterwards). Each particle gathers its own sum over the
+Each solve first lists its partners: every candidate of the cells around i (tews.core.cells) is
+written to the list and kept by the count when r < kappa h_i, with no branch (whether a
+candidate is in is a coin toss for the branch predictor, and mispredictions were most of the
+sweep's time); the sums then run over the list. A later Newton iterate with a smaller h reuses
+the list (W is zero beyond its support); a larger one rebuilds it. Measured (2026-12-14, dam
+break on the column at t = 0.6 s, thread CPU time on one thread): a sweep 0.90 -> 0.69 ms.
+
+The loop runs in parallel over N_CHUNKS fixed chunks of the extended, cell-sorted arrays (images
+are skipped: they copy their parent's result afterwards). Each particle gathers its own sum over the
 cells around it (tews.core.cells), in the fixed sorted order, so the result does not depend on
 the number of threads. The walk is inline: no call taking arrays inside the loop.
 """
@@ -30,97 +37,127 @@ from __future__ import annotations
 import math
 
 import numba as nb
+import numpy as np
 
+from tews.core.cells import G_INVC
 from tews.core.kernels import kernel
+
+# Chunks of the parallel loop: a fixed number (each particle's solve is its own, so the result
+# does not depend on the thread count either way), each with its own partner-list buffer.
+N_CHUNKS = 4
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, inv_c, cell_start,
-                   h_const, h_max, depth, h, alpha, tol, max_iter, ed, eh, ea):
+def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, cell_start,
+                   h_const, h_max, depth, h, alpha, tol, max_iter, gravity, ed, eh, ea, einv_h,
+                   ecelerity, einv_alpha):
     """Solve every real particle's depth (``depth[i]`` holds the first guess on entry).
 
-    Writes depth, h, alpha of real particle i (state order) and ed, eh, ea at its sorted slot.
+    Writes depth, h, alpha of real particle i (state order) and ed, eh, ea at its sorted slot,
+    with what the momentum equation divides by: 1 / h, c = sqrt(g d) and 1 / alpha (einv_h,
+    ecelerity, einv_alpha), computed here once per particle rather than twice per pair.
+    ``meta`` is the grid of tews.core.cells.cell_grid.
     Returns (number of particles not converged, total Newton iterations).
     """
     kappa = 3.0 if kind == 0 else 2.0
+    inv_c = meta[G_INVC]
     failures = 0
     iterations = 0
-    for k in nb.prange(total):
-        if ecode[k] != 0:
-            continue
-        i = esrc[k]
-        xi = ex[k]
-        yi = ey[k]
-        ci = ecell[k]
-        cx = ci % nx
-        cy = ci // nx
-        d = depth[i]
-        hc = h_const[i]
-        hm = h_max[i]
-        converged = False
-        its = 0
-        a_i = 1.0
-        for it in range(max_iter):
-            its += 1
-            hi = hc / math.sqrt(d)
-            capped = hi >= hm
-            if capped:
-                hi = hm
-            radius = kappa * hi
-            r2max = radius * radius
-            ring = int(math.ceil(radius * inv_c))
-            sw = 0.0
-            sdh = 0.0
-            gx0 = max(cx - ring, 0)
-            gx1 = min(cx + ring, nx - 1) + 1
-            for gy in range(max(cy - ring, 0), min(cy + ring, ny - 1) + 1):
-                # the cells gx0 .. gx1 - 1 of a row are contiguous in the sorted order: one run
-                for s in range(cell_start[gy * nx + gx0], cell_start[gy * nx + gx1]):
-                    dx = xi - ex[s]
-                    dy = yi - ey[s]
-                    r2 = dx * dx + dy * dy
-                    if r2 < r2max:
-                        w, _, dwh = kernel(kind, 2, math.sqrt(r2), hi)
-                        sw += evol[s] * w
-                        sdh += evol[s] * dwh
-            if capped:
-                d = sw
-                a_i = 1.0
-                if hc / math.sqrt(d) >= hm:
+    per = (total + N_CHUNKS - 1) // N_CHUNKS
+    for chunk in nb.prange(N_CHUNKS):
+        # the partner list of the particle in hand: slot and r^2 (see the module docstring);
+        # a particle has fewer candidates than there are points
+        part_s = np.empty(total, dtype=np.int64)
+        part_r2 = np.empty(total)
+        for k in range(chunk * per, min((chunk + 1) * per, total)):
+            if ecode[k] != 0:
+                continue
+            i = esrc[k]
+            xi = ex[k]
+            yi = ey[k]
+            cx = ecell[k] % nx
+            cy = ecell[k] // nx
+            d = depth[i]
+            hc = h_const[i]
+            hm = h_max[i]
+            converged = False
+            its = 0
+            a_i = 1.0
+            list_r2 = -1.0
+            m = 0
+            for it in range(max_iter):
+                its += 1
+                hi = hc / math.sqrt(d)
+                capped = hi >= hm
+                if capped:
+                    hi = hm
+                radius = kappa * hi
+                r2max = radius * radius
+                if r2max > list_r2:
+                    # (re)build the list at this radius: a later iterate with a smaller h
+                    # reuses it (the kernel is zero beyond its support)
+                    list_r2 = r2max
+                    m = 0
+                    ring = int(math.ceil(radius * inv_c))
+                    gxa = max(cx - ring, 0)
+                    gxb = min(cx + ring, nx - 1) + 1
+                    for gy in range(max(cy - ring, 0), min(cy + ring, ny - 1) + 1):
+                        for s in range(cell_start[gy * nx + gxa], cell_start[gy * nx + gxb]):
+                            dx = xi - ex[s]
+                            dy = yi - ey[s]
+                            r2 = dx * dx + dy * dy
+                            # written always, kept by the count: no unpredictable branch
+                            part_s[m] = s
+                            part_r2[m] = r2
+                            m += 1 if r2 < r2max else 0
+                sw = 0.0
+                sdh = 0.0
+                for t in range(m):
+                    w, _, dwh = kernel(kind, 2, math.sqrt(part_r2[t]), hi)
+                    v = evol[part_s[t]]
+                    sw += v * w
+                    sdh += v * dwh
+                if capped:
+                    d = sw
+                    a_i = 1.0
+                    if hc / math.sqrt(d) >= hm:
+                        converged = True
+                        break
+                    continue
+                f = d - sw
+                fp = 1.0 + 0.5 * hi / d * sdh
+                if fp < 0.05:
+                    fp = 0.05
+                d_new = d - f / fp
+                if d_new < 0.5 * d:
+                    d_new = 0.5 * d
+                elif d_new > 2.0 * d:
+                    d_new = 2.0 * d
+                a_i = fp
+                step = abs(d_new - d) / d
+                # Newton converges quadratically: the error left in d_new is about
+                # (F'' / 2 F') step^2 d, with F'' ~ 1 / d here (measured: a 1e-2 guess error leaves
+                # 1e-4, then 1e-8), so step^2 / F' <= tol already bounds it by tol d: no further sum
+                if step * step <= tol * fp or step <= tol:
+                    d = d_new
                     converged = True
                     break
-                continue
-            f = d - sw
-            fp = 1.0 + 0.5 * hi / d * sdh
-            if fp < 0.05:
-                fp = 0.05
-            d_new = d - f / fp
-            if d_new < 0.5 * d:
-                d_new = 0.5 * d
-            elif d_new > 2.0 * d:
-                d_new = 2.0 * d
-            a_i = fp
-            step = abs(d_new - d) / d
-            # Newton converges quadratically: the error left in d_new is about
-            # (F'' / 2 F') step^2 d, with F'' ~ 1 / d here (measured: a 1e-2 guess error leaves
-            # 1e-4, then 1e-8), so step^2 / F' <= tol already bounds it by tol d: no further sum
-            if step * step <= tol * fp or step <= tol:
                 d = d_new
-                converged = True
-                break
-            d = d_new
-        if not converged:
-            failures += 1
-        iterations += its
-        hi = hc / math.sqrt(d)
-        if hi > hm:
-            hi = hm
-        depth[i] = d
-        h[i] = hi
-        alpha[i] = a_i
-        ed[k] = d
-        eh[k] = hi
-        ea[k] = a_i
+            if not converged:
+                failures += 1
+            iterations += its
+            hi = hc / math.sqrt(d)
+            if hi > hm:
+                hi = hm
+            depth[i] = d
+            h[i] = hi
+            alpha[i] = a_i
+            ed[k] = d
+            eh[k] = hi
+            ea[k] = a_i
+            einv_h[k] = 1.0 / hi
+            ecelerity[k] = math.sqrt(gravity * d)
+            einv_alpha[k] = 1.0 / a_i
     return failures, iterations
 
 

@@ -39,8 +39,8 @@ from tews.sources.landslide2d import add_slide_fields_2d
 
 X, Y, U, V, VOL, HCONST, HMAX, DEPTH, H, ALPHA, AX, AY, RATE = range(13)
 N_FIELDS = 13
-EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY = range(14)
-N_EXT_F = 14
+EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA = range(17)
+N_EXT_F = 17
 ESRC, ECODE, ECELL, TSRC, TCODE, TCELL, ORDER, REALPOS = range(8)
 N_EXT_I = 8
 
@@ -103,6 +103,9 @@ def _copy_to_images(ext_f, ext_i, total, with_correction):
             ext_f[ED, s] = ext_f[ED, p]
             ext_f[EH, s] = ext_f[EH, p]
             ext_f[EA, s] = ext_f[EA, p]
+            ext_f[EIH, s] = ext_f[EIH, p]
+            ext_f[EC, s] = ext_f[EC, p]
+            ext_f[EIA, s] = ext_f[EIA, p]
 
 
 @nb.njit(cache=True)
@@ -127,10 +130,10 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
                   cell_start)
     _fill_sorted(state, ext_f, ext_i, total)
     fails, its = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
-                                ext_i[ESRC], ext_i[ECELL], total, nx, ny, inv_c, cell_start,
+                                ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta, cell_start,
                                 state[HCONST], state[HMAX], state[DEPTH], state[H],
-                                state[ALPHA], config[C_TOL], flags[F_MAXIT], ext_f[ED],
-                                ext_f[EH], ext_f[EA])
+                                state[ALPHA], config[C_TOL], flags[F_MAXIT], g, ext_f[ED],
+                                ext_f[EH], ext_f[EA], ext_f[EIH], ext_f[EC], ext_f[EIA])
     stats[S_NEWTON_FAIL] += fails
     stats[S_NEWTON_IT] += its
     stats[S_DEPTH_SOLVES] += n
@@ -150,9 +153,10 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
                                ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11])
         _copy_to_images(ext_f, ext_i, total, True)
     # without the correction pair_forces_2d does not read E00..E11 (L = I)
+    cell_hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
-    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, inv_c, ring, dil)
+    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dil)
     ax = state[AX]
     ay = state[AY]
     bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
@@ -162,11 +166,10 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
                             -g, False)
     pair_forces_2d(kind, g, config[C_VA], config[C_VE], flags[F_VISC] == 1,
-                   flags[F_CORR] == 1, ext_f[EX],
-                   ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL], ext_f[EH], ext_f[ED],
-                   ext_f[EA], ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE],
-                   ext_i[ESRC], ext_i[ECELL], total, nx, ny, inv_c, cell_start, ring, dil,
-                   ax, ay, state[RATE])
+                   flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
+                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], ext_f[E00],
+                   ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
+                   total, nx, ny, meta, cell_start, cell_hmax, dil, ax, ay, state[RATE])
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)
     if flags[F_STRUCT] == 1:
         add_structure_repulsion(boxes, bp, g, config[C_RHO], state[X], state[Y], state[U],

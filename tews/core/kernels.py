@@ -114,3 +114,13 @@ def kernel_w(kind: int, dim: int, r: float, h: float) -> float:
     if dim == 2:
         norm *= inv_h
     return norm * f
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_dr(kind: int, dim: int, r: float, inv_h: float) -> float:
+    """dW/dr at distance r from 1 / h (the pair loop keeps 1 / h per particle: no division)."""
+    _, df = shape(kind, dim, r * inv_h)
+    norm = sigma(kind, dim) * inv_h * inv_h
+    if dim == 2:
+        norm *= inv_h
+    return norm * df

@@ -40,7 +40,8 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.core.kernels import kernel
+from tews.core.cells import G_C, G_INVC, G_XMIN, G_YMIN, cell_distance2
+from tews.core.kernels import kernel, kernel_dr
 
 # Chunks of the symmetric pair loop: a fixed number (results do not depend on the thread count),
 # a few per thread for balance; each holds a 3 x total buffer (24 B per point per chunk).
@@ -52,51 +53,66 @@ CORRECTION_MIN_EIGENVALUE = 0.5
 
 
 @nb.njit(cache=True, inline="always")
-def pair_exchange_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, dx, dy, r, h_i, h_j,
-                     du, dv, d_i, d_j, alpha_i, alpha_j, l00i, l01i, l10i, l11i, l00j, l01j,
-                     l10j, l11j, vol_i, vol_j):
+def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, r2, h_i, h_j, inv_h_i,
+                     inv_h_j, du, dv, d_i, d_j, c_i, c_j, inv_alpha_i, inv_alpha_j, l00i, l01i,
+                     l10i, l11i, l00j, l01j, l10j, l11j, half_g, vol_i, vol_j):
     """(a_ix, a_iy, a_jx, a_jy, rate_i, rate_j): what the pair (i, j) adds to each (scalars).
 
-    du, dv = v_i - v_j; dx, dy = x_i - x_j, r = |x_ij| > 0.
+    du, dv = v_i - v_j; dx, dy = x_i - x_j, r2 = |x_ij|^2 > 0. The per-particle 1 / h,
+    c = sqrt(g d) and 1 / alpha come precomputed (tews.core.depth2d): one square root and,
+    for an approaching pair, one division per pair.
     """
-    _, dwi, _ = kernel(kind, 2, r, h_i)
-    _, dwj, _ = kernel(kind, 2, r, h_j)
-    inv_r = 1.0 / r
+    inv_r = 1.0 / math.sqrt(r2)
+    r = r2 * inv_r
+    dwi = kernel_dr(kind, 2, r, inv_h_i)
+    dwj = kernel_dr(kind, 2, r, inv_h_j)
     ex = dx * inv_r
     ey = dy * inv_r
     gix = dwi * ex
     giy = dwi * ey
     gjx = dwj * ex
     gjy = dwj * ey
-    bx = (l00i * gix + l01i * giy) / alpha_i + (l00j * gjx + l01j * gjy) / alpha_j
-    by = (l10i * gix + l11i * giy) / alpha_i + (l10j * gjx + l11j * gjy) / alpha_j
-    half_g = 0.5 * gravity
+    bx = (l00i * gix + l01i * giy) * inv_alpha_i + (l00j * gjx + l01j * gjy) * inv_alpha_j
+    by = (l10i * gix + l11i * giy) * inv_alpha_i + (l10j * gjx + l11j * gjy) * inv_alpha_j
     fx = -half_g * bx
     fy = -half_g * by
-    vx = du * dx + dv * dy
-    if use_viscosity and vx < 0.0:
+    if use_viscosity:
+        # Pi_ij grad W(h_ij) = -a c_ij mu_ij / d_ij (dW_i + dW_j) / 2 along e_ij, as one
+        # quotient, for approaching pairs only: min(vx, 0) rather than a branch, which half the
+        # pairs would take and the branch predictor could not guess
+        vx = min(du * dx + dv * dy, 0.0)
         hm = 0.5 * (h_i + h_j)
-        dm = 0.5 * (d_i + d_j)
-        cm = 0.5 * (math.sqrt(gravity * d_i) + math.sqrt(gravity * d_j))
-        mu = hm * vx / (r * r + visc_eps * hm * hm)
-        pg = -visc_alpha * cm * mu / dm * 0.5 * (dwi + dwj)
+        pg = (-visc_alpha * 0.5 * (c_i + c_j) * hm * vx * 0.5 * (dwi + dwj)
+              / ((r2 + visc_eps * hm * hm) * 0.5 * (d_i + d_j)))
         fx -= pg * ex
         fy -= pg * ey
-    rate_i = vol_j * (du * gix + dv * giy) / alpha_i
-    rate_j = vol_i * (du * gjx + dv * gjy) / alpha_j
+    rate_i = vol_j * (du * gix + dv * giy) * inv_alpha_i
+    rate_j = vol_i * (du * gjx + dv * gjy) * inv_alpha_j
     return vol_j * fx, vol_j * fy, -vol_i * fx, -vol_i * fy, rate_i, rate_j
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_correction, ex, ey,
-                   eu, ev, evol, eh, ed, ea, e00, e01, e10, e11, ecode, esrc, ecell, total, nx,
-                   ny, inv_c, cell_start, ring, dilated, ax, ay, rate):
+                   eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, e00, e01, e10, e11,
+                   ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated, ax,
+                   ay, rate):
     """ax[i], ay[i] += pressure and viscous accelerations of each real i; rate[i] = Dd/Dt.
 
     ``use_correction`` (a run constant): read the Bonet-Lok matrices e00..e11, else L = I (the
-    matrices are not even loaded).
+    matrices are not even loaded). ``cell_hmax`` and ``dilated`` come from
+    tews.core.cells.cell_reach, ``meta`` from cell_grid.
+
+    The walk around i: the cells i reaches itself, as one run of the sorted order per row,
+    then, out to the dilated ring, only the single cells whose largest h reaches i
+    (cell_distance2 < (kappa h_max(cell))^2). Its candidates go to a partner list without a
+    branch, evaluated in a second loop (see tews.core.cells).
     """
     kappa = 3.0 if kind == 0 else 2.0
+    half_g = 0.5 * gravity
+    x0 = meta[G_XMIN]
+    y0 = meta[G_YMIN]
+    c_side = meta[G_C]
+    inv_c = meta[G_INVC]
     ncell = nx * ny
     # images before each cell (prefix counts): a cell sorted before i's own holds no partner of
     # i that i owns unless it holds wall images, so most of the half-stencil below is skipped
@@ -111,6 +127,9 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
     per = (total + N_CHUNKS - 1) // N_CHUNKS
     for c in nb.prange(N_CHUNKS):
         acc = buf[c]
+        # the partner list of the particle in hand (slots), filled without unpredictable
+        # branches, then evaluated in a second loop; fewer candidates than points
+        part = np.empty(total, dtype=np.int64)
         for k in range(c * per, min((c + 1) * per, total)):
             if ecode[k] != 0:
                 continue
@@ -119,8 +138,10 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             ui = eu[k]
             vi = ev[k]
             hi = eh[k]
+            ihi = einv_h[k]
             di = ed[k]
-            ai = ea[k]
+            ci_ = ecelerity[k]
+            iai = einv_alpha[k]
             vol_i = evol[k]
             if use_correction:
                 l00, l01, l10, l11 = e00[k], e01[k], e10[k], e11[k]
@@ -129,11 +150,10 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             ci = ecell[k]
             cx = ci % nx
             cy = ci // nx
-            ki = int(math.ceil(kappa * hi * inv_c))
+            radius_i = kappa * hi
+            ki = int(math.ceil(radius_i * inv_c))
             kk = max(ki, dilated[ci])
-            sx = 0.0
-            sy = 0.0
-            sr = 0.0
+            m = 0
             gx0 = max(cx - kk, 0)
             gx1 = min(cx + kk, nx - 1) + 1
             ia = max(cx - ki, 0)  # the cells i reaches itself: never skipped by reach
@@ -144,17 +164,16 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                 gx = gx0
                 while gx < gx1:
                     if inner and gx == ia:
-                        # the cells ia .. ib - 1 of the row as one run of the sorted order
                         c0 = row + ia
                         c1 = row + ib
                         gx = ib
                     else:
-                        # beyond i's own reach: only a cell whose largest h reaches i
                         c0 = row + gx
                         c1 = c0 + 1
-                        m = max(abs(gx - cx), abs(gy - cy))
+                        reach_c = kappa * cell_hmax[c0]
+                        d2 = cell_distance2(xi, yi, gx, gy, x0, y0, c_side)
                         gx += 1
-                        if m > ki and m > ring[c0]:
+                        if d2 >= reach_c * reach_c:
                             continue
                     s0 = cell_start[c0]
                     s1 = cell_start[c1]
@@ -164,31 +183,38 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                     elif c0 <= ci and images[ci + 1] == images[c0]:
                         s0 = k + 1  # i's cell (and earlier ones) without images: after i
                     for s in range(s0, s1):
-                        real_j = ecode[s] == 0
-                        if real_j and s <= k:
-                            continue  # the lower slot owns a real pair (and not itself)
                         dx = xi - ex[s]
                         dy = yi - ey[s]
                         r2 = dx * dx + dy * dy
                         hj = eh[s]
                         reach = kappa * (hi if hi > hj else hj)
-                        if r2 >= reach * reach or r2 == 0.0:
-                            continue
-                        if use_correction:
-                            m00, m01, m10, m11 = e00[s], e01[s], e10[s], e11[s]
-                        else:
-                            m00, m01, m10, m11 = 1.0, 0.0, 0.0, 1.0
-                        fix, fiy, fjx, fjy, ri, rj = pair_exchange_2d(
-                            kind, gravity, visc_alpha, visc_eps, use_viscosity, dx, dy,
-                            math.sqrt(r2), hi, hj, ui - eu[s], vi - ev[s], di, ed[s], ai, ea[s],
-                            l00, l01, l10, l11, m00, m01, m10, m11, vol_i, evol[s])
-                        sx += fix
-                        sy += fiy
-                        sr += ri
-                        if real_j:
-                            acc[0, s] += fjx
-                            acc[1, s] += fjy
-                            acc[2, s] += rj
+                        # a real partner of lower slot owns the pair (and i is not its own)
+                        keep = (r2 < reach * reach) & (r2 > 0.0) & ((ecode[s] != 0) | (s > k))
+                        part[m] = s
+                        m += 1 if keep else 0
+            sx = 0.0
+            sy = 0.0
+            sr = 0.0
+            for t in range(m):
+                s = part[t]
+                dx = xi - ex[s]
+                dy = yi - ey[s]
+                if use_correction:
+                    m00, m01, m10, m11 = e00[s], e01[s], e10[s], e11[s]
+                else:
+                    m00, m01, m10, m11 = 1.0, 0.0, 0.0, 1.0
+                fix, fiy, fjx, fjy, ri, rj = pair_exchange_2d(
+                    kind, visc_alpha, visc_eps, use_viscosity, dx, dy, dx * dx + dy * dy, hi,
+                    eh[s], ihi, einv_h[s], ui - eu[s], vi - ev[s], di, ed[s], ci_, ecelerity[s],
+                    iai, einv_alpha[s], l00, l01, l10, l11, m00, m01, m10, m11, half_g, vol_i,
+                    evol[s])
+                sx += fix
+                sy += fiy
+                sr += ri
+                if ecode[s] == 0:
+                    acc[0, s] += fjx
+                    acc[1, s] += fjy
+                    acc[2, s] += rj
             acc[0, k] += sx
             acc[1, k] += sy
             acc[2, k] += sr
