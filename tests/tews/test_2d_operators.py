@@ -229,3 +229,29 @@ def test_depth_solve_on_a_random_cloud_is_the_brute_force_sum(seed):
     assert np.allclose(einv_h * eh, 1.0, rtol=1e-15, atol=0)
     assert np.allclose(ec, np.sqrt(9.81 * ed), rtol=1e-15, atol=0)
     assert np.allclose(einv_a * ea, 1.0, rtol=1e-15, atol=0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cell_reach_dilation_is_the_window_maximum(seed):
+    """cell_reach's dilated ring is the maximum of the per-cell rings over the (2K + 1)^2 block
+    around each cell (K the largest ring), clipped at the grid's edges: checked against NumPy on
+    random h, including a few large h (K of several cells) and empty cells."""
+    from tews.core.cells import cell_reach
+
+    rng = np.random.default_rng(seed)
+    nx, ny, kappa, c = 37, 23, 2.0, 0.05
+    counts = rng.integers(0, 4, nx * ny)
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    h = rng.uniform(0.005, 0.03, int(start[-1]))
+    h[rng.choice(h.size, 4, replace=False)] = rng.uniform(0.05, 0.2, 4)
+    hmax, ring, dil = np.empty(nx * ny), np.empty(nx * ny, np.int64), np.empty(nx * ny, np.int64)
+    big = cell_reach(h, h.size, start, nx, ny, kappa, 1.0 / c, hmax, ring, dil)
+    want_hmax = np.array([h[start[k]:start[k + 1]].max() if counts[k] else 0.0
+                          for k in range(nx * ny)])
+    assert np.array_equal(hmax, want_hmax)
+    want_ring = np.where(want_hmax > 0, np.ceil(kappa * want_hmax / c), 0).astype(int)
+    assert np.array_equal(ring, want_ring) and big == want_ring.max() and big >= 4
+    r2 = want_ring.reshape(ny, nx)
+    want = np.array([[r2[max(j - big, 0):j + big + 1, max(i - big, 0):i + big + 1].max()
+                      for i in range(nx)] for j in range(ny)])
+    assert np.array_equal(dil.reshape(ny, nx), want)

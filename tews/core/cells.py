@@ -56,8 +56,9 @@ CELL_DIVISIONS = 2.0  # cells per support radius (see above)
 def cell_grid(px, py, h, total, n_h, kappa, max_cells):
     """(meta[4], nx, ny): the grid over the box of the first ``total`` points.
 
-    The cell side is kappa times the median of h over its first ``n_h`` entries (the real
-    particles), enlarged so that nx * ny <= max_cells.
+    The cell side is kappa / CELL_DIVISIONS times the median of h over (a strided sample of at
+    most ~1000 of) its first ``n_h`` entries (the real particles), enlarged so that
+    nx * ny <= max_cells.
     """
     xmin = px[0]
     xmax = px[0]
@@ -68,7 +69,10 @@ def cell_grid(px, py, h, total, n_h, kappa, max_cells):
         xmax = max(xmax, px[k])
         ymin = min(ymin, py[k])
         ymax = max(ymax, py[k])
-    c = kappa * np.median(h[:max(n_h, 1)]) / CELL_DIVISIONS
+    # the median of at most ~1000 evenly strided entries: the side need not be exact (the walk
+    # is exact for any side), and a full median of 1M entries would cost milliseconds per step
+    stride = max(n_h // 1024, 1)
+    c = kappa * np.median(h[:max(n_h, 1):stride]) / CELL_DIVISIONS
     w = xmax - xmin
     ht = ymax - ymin
     if (w / c + 1.0) * (ht / c + 1.0) > max_cells:
@@ -148,19 +152,40 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, rin
         return big
     # separable max filter of half-width big: rows, then columns
     tmp = np.empty(ncell, dtype=np.int64)
+    w = 2 * big + 1
+    room = ((max(nx, ny) + 2 * big + w - 1) // w) * w
+    prefix = np.empty(room, dtype=np.int64)
+    suffix = np.empty(room, dtype=np.int64)
     for cy in range(ny):
-        for cx in range(nx):
-            m = 0
-            for gx in range(max(cx - big, 0), min(cx + big, nx - 1) + 1):
-                m = max(m, ring[cy * nx + gx])
-            tmp[cy * nx + cx] = m
-    for cy in range(ny):
-        for cx in range(nx):
-            m = 0
-            for gy in range(max(cy - big, 0), min(cy + big, ny - 1) + 1):
-                m = max(m, tmp[gy * nx + cx])
-            dilated[cy * nx + cx] = m
+        _window_max(ring, cy * nx, 1, nx, big, tmp, prefix, suffix)
+    for cx in range(nx):
+        _window_max(tmp, cx, nx, ny, big, dilated, prefix, suffix)
     return big
+
+
+@nb.njit(cache=True)
+def _window_max(src, first, stride, length, half, out, prefix, suffix):
+    """out[first + k stride] = max of src over the line's entries k - half .. k + half (clipped).
+
+    van Herk (1992) / Gil & Werman (1993): with blocks of w = 2 half + 1 entries, a prefix
+    maximum from each block's start and a suffix maximum to its end give every window's maximum
+    from two lookups, so the cost does not grow with the window (the walls' thin films make
+    half 5-10 cells). The entries are non-negative, so the line is padded with zeros.
+    ``prefix`` and ``suffix`` are work arrays of at least the padded line's size in blocks.
+    """
+    w = 2 * half + 1
+    size = ((length + 2 * half + w - 1) // w) * w
+    for j in range(size):
+        k = j - half
+        v = src[first + k * stride] if 0 <= k < length else 0
+        prefix[j] = v if j % w == 0 else max(prefix[j - 1], v)
+    for j in range(size - 1, -1, -1):
+        k = j - half
+        v = src[first + k * stride] if 0 <= k < length else 0
+        suffix[j] = v if j % w == w - 1 else max(suffix[j + 1], v)
+    for k in range(length):
+        # the window over padded entries k .. k + 2 half = k .. k + w - 1
+        out[first + k * stride] = max(suffix[k], prefix[k + w - 1])
 
 
 @nb.njit(cache=True)

@@ -47,7 +47,7 @@ from tews.core.kernels import kernel
 N_CHUNKS = 4
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, parallel=True, error_model="numpy", fastmath={"reassoc", "contract"})
 def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, cell_start,
                    h_const, h_max, depth, h, alpha, tol, max_iter, gravity, ed, eh, ea, einv_h,
                    ecelerity, einv_alpha):

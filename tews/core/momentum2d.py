@@ -91,7 +91,7 @@ def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, r2, h_i,
     return vol_j * fx, vol_j * fy, -vol_i * fx, -vol_i * fy, rate_i, rate_j
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, parallel=True, error_model="numpy", fastmath={"reassoc", "contract"})
 def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_correction, ex, ey,
                    eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, e00, e01, e10, e11,
                    ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated, ax,
