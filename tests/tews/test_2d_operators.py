@@ -216,10 +216,11 @@ def test_depth_solve_on_a_random_cloud_is_the_brute_force_sum(seed):
     sx, sy, svol = (np.ascontiguousarray(a[order]) for a in (x, y, vol))
     depth, h, alpha = d0.copy(), h0.copy(), np.ones(n)
     out = [np.zeros(n) for _ in range(6)]
-    fails, _ = depth_solve_2d(kind, sx, sy, svol, np.zeros(n, dtype=np.int64), order.copy(),
-                              np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
-                              h_const, h_max, depth, h, alpha, 1e-12, 50, 9.81, *out)
-    assert fails == 0
+    fails, _, held = depth_solve_2d(kind, sx, sy, svol, np.zeros(n, dtype=np.int64),
+                                    order.copy(), np.ascontiguousarray(cell_of[order]), n, nx,
+                                    ny, meta, start, h_const, h_max, depth, h, alpha,
+                                    np.zeros(n), 1e-12, 50, 9.81, *out)
+    assert fails == 0 and held == 0
     for i in range(n):
         brute = sum(vol[j] * kernel(kind, 2, float(np.hypot(x[i] - x[j], y[i] - y[j])),
                                     float(h[i]))[0] for j in range(n))
@@ -255,3 +256,55 @@ def test_cell_reach_dilation_is_the_window_maximum(seed):
     want = np.array([[r2[max(j - big, 0):j + big + 1, max(i - big, 0):i + big + 1].max()
                       for i in range(nx)] for j in range(ny)])
     assert np.array_equal(dil.reshape(ny, nx), want)
+
+
+def test_depth_solve_holds_h_at_a_degenerate_root():
+    """The hold rule in 2D (tews.core.depth2d): a light particle 0.1 dx from a 4x heavier one
+    (the "pair collapse" of tews.core.depth). Without a previous h (a run's first solve) the
+    solve runs away: measured, the pair's Newton iteration diverges (d doubling to 2^20 times
+    its guess) and the light one's d goes to 13x its guess as h shrinks to 0.19 h0. With the
+    previous h both keep it: depth = the explicit sum there, alpha = 1, counted; every other
+    particle's solve is unchanged."""
+    from tews.core.cells import cell_grid, counting_sort
+    from tews.core.depth2d import depth_solve_2d
+
+    kind = KERNEL_IDS["johnson"]
+    dx, d0, hf = 0.02, 0.1, 1.3
+    g1 = np.arange(-4, 5) * dx
+    gx, gy = np.meshgrid(g1, g1)
+    centre = gx.size // 2
+    x = np.append(gx.ravel(), 0.1 * dx)
+    y = np.append(gy.ravel(), 0.0)
+    n = x.size
+    vol = np.full(n, d0 * dx * dx)
+    vol[centre] *= 4.0
+    h0 = np.full(n, hf * dx)
+    h_const = h0 * np.sqrt(d0)
+    meta, nx, ny = cell_grid(x, y, h0, n, n, 2.0, 4 * n + 64)
+    cell_of, order = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    start = np.empty(nx * ny + 1, dtype=np.int64)
+    counting_sort(x, y, n, meta, nx, ny, cell_of, order, start)
+    r = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
+    explicit = np.array([sum(vol[j] * kernel(kind, 2, float(r[i, j]), hf * dx)[0]
+                             for j in range(n)) for i in range(n)])
+
+    def solve(h_prev):
+        depth, h, alpha = explicit.copy(), h0.copy(), np.ones(n)
+        counts = depth_solve_2d(kind, x[order].copy(), y[order].copy(), vol[order].copy(),
+                                np.zeros(n, dtype=np.int64), order.copy(), cell_of[order].copy(),
+                                n, nx, ny, meta, start, h_const, np.full(n, 10.0), depth, h,
+                                alpha, h_prev, 1e-6, 20, 9.81, *(np.zeros(n) for _ in range(6)))
+        return counts, depth, h, alpha
+
+    pair = [centre, n - 1]
+    (fails, _, held), d_free, h_free, _ = solve(np.zeros(n))
+    assert held == 0 and fails >= 1
+    assert d_free[n - 1] > 2.0 * explicit[n - 1] and h_free[n - 1] < 0.5 * hf * dx
+    h_prev = h0.copy()
+    (fails, _, held), d, h, alpha = solve(h_prev)
+    assert held == 2
+    assert np.array_equal(h[pair], h0[pair]) and np.array_equal(h_prev, h)
+    assert np.allclose(d[pair], explicit[pair], rtol=1e-12)
+    assert np.array_equal(alpha[pair], [1.0, 1.0])
+    rest = np.setdiff1d(np.arange(n), pair)
+    assert np.array_equal(d[rest], d_free[rest]) and np.array_equal(h[rest], h_free[rest])

@@ -28,8 +28,8 @@ from tews.core.integrator2d import (  # the shipped 2D step's slot layout
     ALPHA, AX, AY, C_CFL, C_DT, C_G, C_MANNING, C_TOL, C_VA, C_VE, C_XLO, C_YHI, DEPTH, E00,
     E01, E10, E11, EA, EC, ECELL, ECODE, ED, EH, EIA, EIH, ESRC, EU, EV, EVOL, EX, EY, F_CORR,
     F_FRICTION, F_KERNEL, F_MAXIT, F_SLIDES, F_VISC, F_WALL_XLO, F_WALL_YHI, H, HCONST, HMAX,
-    ORDER, RATE, S_DEPTH_SOLVES, S_IMAGES, S_MAX_SPEED, S_MIN_DEPTH, S_NEWTON_FAIL,
-    S_NEWTON_IT, TCELL, TCODE, TSRC, TX, TY, U, V, X, Y)
+    HPREV, ORDER, RATE, S_DEPTH_SOLVES, S_H_HELD, S_IMAGES, S_MAX_SPEED, S_MIN_DEPTH,
+    S_NEWTON_FAIL, S_NEWTON_IT, TCELL, TCODE, TSRC, TX, TY, U, V, X, Y)
 GROW = ig.GROW
 
 
@@ -53,13 +53,15 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     counting_sort(ext_f[TX], ext_f[TY], total, meta, nx, ny, ext_i[TCELL], ext_i[ORDER],
                   cell_start)
     ig._fill_sorted(state, ext_f, ext_i, total)
-    fails, its = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
-                                ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta, cell_start,
-                                state[HCONST], state[HMAX], state[DEPTH], state[H],
-                                state[ALPHA], config[C_TOL], flags[F_MAXIT], g, ext_f[ED],
-                                ext_f[EH], ext_f[EA], ext_f[EIH], ext_f[EC], ext_f[EIA])
+    fails, its, held = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
+                                      ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta,
+                                      cell_start, state[HCONST], state[HMAX], state[DEPTH],
+                                      state[H], state[ALPHA], state[HPREV], config[C_TOL],
+                                      flags[F_MAXIT], g, ext_f[ED], ext_f[EH], ext_f[EA],
+                                      ext_f[EIH], ext_f[EC], ext_f[EIA])
     stats[S_NEWTON_FAIL] += fails
     stats[S_NEWTON_IT] += its
+    stats[S_H_HELD] += held
     stats[S_DEPTH_SOLVES] += n
     depth = state[DEPTH]
     for i in range(n):

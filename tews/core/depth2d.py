@@ -20,6 +20,16 @@ guard is the 1D one (tews.core.depth): h is bounded by h_max_i = h0_i / min_dept
 a bounded particle's depth is the explicit sum at h_max and alpha = 1. Steps are limited to a
 factor 2 either way; a particle not converged after ``max_iter`` iterations is counted.
 
+Degenerate roots: the 1D hold rule (tews.core.depth, where the "pair collapse" is described and
+measured). A particle whose Newton iteration did not converge, whose F' is below FP_HOLD or whose
+root lies outside [JUMP_MIN, JUMP_MAX] times the continuity first guess keeps the smoothing
+length of its last solve (``h_prev``, the state row HPREV) for this step: its depth is the
+explicit sum at that h and alpha = 1 (a fixed-h SPH particle, whose pair forces are the exact
+gradient of the energy). Not at a run's first solve (h_prev = 0: the laid-out depth is no
+continuity guess) and not for a particle at its thin-film cap (its h is fixed already). Held
+solves are counted (``h_held_count``). Seen on the conical island before the rule: a column
+left with one neighbour on the dry slope let h shrink and its depth jump 12 -> 72 mm in a step.
+
 Each solve first lists its partners: every candidate of the cells around i (tews.core.cells) is
 written to the list and kept by the count when r < kappa h_i, with no branch (whether a
 candidate is in is a coin toss for the branch predictor, and mispredictions were most of the
@@ -40,6 +50,7 @@ import numba as nb
 import numpy as np
 
 from tews.core.cells import G_INVC
+from tews.core.depth import FP_HOLD, JUMP_MAX, JUMP_MIN
 from tews.core.kernels import kernel
 
 # Chunks of the parallel loop: a fixed number (each particle's solve is its own, so the result
@@ -47,22 +58,47 @@ from tews.core.kernels import kernel
 N_CHUNKS = 4
 
 
+@nb.njit(cache=True, inline="always")
+def _list_partners(xi, yi, cx, cy, radius, inv_c, nx, ny, ex, ey, cell_start, part_s, part_r2):
+    """Slots and r^2 of the points with r < radius around (xi, yi), in the cells' sorted order,
+    into part_s / part_r2; returns their count. Every candidate is written and kept by the
+    count: no unpredictable branch (module notes)."""
+    r2max = radius * radius
+    m = 0
+    ring = int(math.ceil(radius * inv_c))
+    gxa = max(cx - ring, 0)
+    gxb = min(cx + ring, nx - 1) + 1
+    for gy in range(max(cy - ring, 0), min(cy + ring, ny - 1) + 1):
+        for s in range(cell_start[gy * nx + gxa], cell_start[gy * nx + gxb]):
+            dx = xi - ex[s]
+            dy = yi - ey[s]
+            r2 = dx * dx + dy * dy
+            part_s[m] = s
+            part_r2[m] = r2
+            m += 1 if r2 < r2max else 0
+    return m
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath={"reassoc", "contract"})
 def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, cell_start,
-                   h_const, h_max, depth, h, alpha, tol, max_iter, gravity, ed, eh, ea, einv_h,
-                   ecelerity, einv_alpha):
+                   h_const, h_max, depth, h, alpha, h_prev, tol, max_iter, gravity, ed, eh, ea,
+                   einv_h, ecelerity, einv_alpha):
     """Solve every real particle's depth (``depth[i]`` holds the first guess on entry).
+
+    ``h_prev[i]`` is the smoothing length of i's last solve (0 before the first one), which a
+    degenerate root holds (module notes); the solve sets it to this solve's h.
 
     Writes depth, h, alpha of real particle i (state order) and ed, eh, ea at its sorted slot,
     with what the momentum equation divides by: 1 / h, c = sqrt(g d) and 1 / alpha (einv_h,
     ecelerity, einv_alpha), computed here once per particle rather than twice per pair.
     ``meta`` is the grid of tews.core.cells.cell_grid.
-    Returns (number of particles not converged, total Newton iterations).
+    Returns (particles not converged, total Newton iterations, particles whose h was held).
     """
     kappa = 3.0 if kind == 0 else 2.0
     inv_c = meta[G_INVC]
     failures = 0
     iterations = 0
+    held = 0
     per = (total + N_CHUNKS - 1) // N_CHUNKS
     for chunk in nb.prange(N_CHUNKS):
         # the partner list of the particle in hand: slot and r^2 (see the module docstring);
@@ -78,6 +114,7 @@ def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, 
             cx = ecell[k] % nx
             cy = ecell[k] // nx
             d = depth[i]
+            guess = d
             hc = h_const[i]
             hm = h_max[i]
             converged = False
@@ -97,19 +134,8 @@ def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, 
                     # (re)build the list at this radius: a later iterate with a smaller h
                     # reuses it (the kernel is zero beyond its support)
                     list_r2 = r2max
-                    m = 0
-                    ring = int(math.ceil(radius * inv_c))
-                    gxa = max(cx - ring, 0)
-                    gxb = min(cx + ring, nx - 1) + 1
-                    for gy in range(max(cy - ring, 0), min(cy + ring, ny - 1) + 1):
-                        for s in range(cell_start[gy * nx + gxa], cell_start[gy * nx + gxb]):
-                            dx = xi - ex[s]
-                            dy = yi - ey[s]
-                            r2 = dx * dx + dy * dy
-                            # written always, kept by the count: no unpredictable branch
-                            part_s[m] = s
-                            part_r2[m] = r2
-                            m += 1 if r2 < r2max else 0
+                    m = _list_partners(xi, yi, cx, cy, radius, inv_c, nx, ny, ex, ey,
+                                       cell_start, part_s, part_r2)
                 sw = 0.0
                 sdh = 0.0
                 for t in range(m):
@@ -149,8 +175,26 @@ def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, 
             hi = hc / math.sqrt(d)
             if hi > hm:
                 hi = hm
+            hp = h_prev[i]
+            # a degenerate root (F' below FP_HOLD, no convergence, or a root outside
+            # [JUMP_MIN, JUMP_MAX] x the continuity guess; the guess is not one at a run's first
+            # solve, h_prev = 0): h keeps its previous value, d is the explicit sum there
+            if hp > 0.0 and hi < hm and (not converged or a_i < FP_HOLD or
+                                         not JUMP_MIN * guess <= d <= JUMP_MAX * guess):
+                held += 1
+                hi = hp
+                radius = kappa * hi
+                if radius * radius > list_r2:
+                    m = _list_partners(xi, yi, cx, cy, radius, inv_c, nx, ny, ex, ey,
+                                       cell_start, part_s, part_r2)
+                d = 0.0
+                for t in range(m):
+                    w, _, _ = kernel(kind, 2, math.sqrt(part_r2[t]), hi)
+                    d += evol[part_s[t]] * w
+                a_i = 1.0
             depth[i] = d
             h[i] = hi
+            h_prev[i] = hi
             alpha[i] = a_i
             ed[k] = d
             eh[k] = hi
@@ -158,7 +202,7 @@ def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, 
             einv_h[k] = 1.0 / hi
             ecelerity[k] = math.sqrt(gravity * d)
             einv_alpha[k] = 1.0 / a_i
-    return failures, iterations
+    return failures, iterations, held
 
 
 def depth_sum_brute(kind, x, y, vol, h, i):

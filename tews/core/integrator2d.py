@@ -37,8 +37,8 @@ from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_slide_fields_2d
 
-X, Y, U, V, VOL, HCONST, HMAX, DEPTH, H, ALPHA, AX, AY, RATE = range(13)
-N_FIELDS = 13
+X, Y, U, V, VOL, HCONST, HMAX, DEPTH, H, ALPHA, AX, AY, RATE, HPREV = range(14)
+N_FIELDS = 14
 EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA = range(17)
 N_EXT_F = 17
 ESRC, ECODE, ECELL, TSRC, TCODE, TCELL, ORDER, REALPOS = range(8)
@@ -61,8 +61,8 @@ N_CONFIG = 12
  F_WALL_YHI, F_MAXIT) = range(11)
 N_FLAGS = 11
 (S_NEWTON_FAIL, S_NEWTON_IT, S_OUT_VOL, S_MIN_DEPTH, S_MAX_SPEED, S_DEPTH_SOLVES, S_IMAGES,
- S_REFLECT) = range(8)
-N_STATS = 8
+ S_REFLECT, S_H_HELD) = range(9)
+N_STATS = 9
 
 
 @nb.njit(cache=True)
@@ -129,13 +129,15 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     counting_sort(ext_f[TX], ext_f[TY], total, meta, nx, ny, ext_i[TCELL], ext_i[ORDER],
                   cell_start)
     _fill_sorted(state, ext_f, ext_i, total)
-    fails, its = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
-                                ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta, cell_start,
-                                state[HCONST], state[HMAX], state[DEPTH], state[H],
-                                state[ALPHA], config[C_TOL], flags[F_MAXIT], g, ext_f[ED],
-                                ext_f[EH], ext_f[EA], ext_f[EIH], ext_f[EC], ext_f[EIA])
+    fails, its, held = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
+                                      ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta,
+                                      cell_start, state[HCONST], state[HMAX], state[DEPTH],
+                                      state[H], state[ALPHA], state[HPREV], config[C_TOL],
+                                      flags[F_MAXIT], g, ext_f[ED], ext_f[EH], ext_f[EA],
+                                      ext_f[EIH], ext_f[EC], ext_f[EIA])
     stats[S_NEWTON_FAIL] += fails
     stats[S_NEWTON_IT] += its
+    stats[S_H_HELD] += held
     stats[S_DEPTH_SOLVES] += n
     depth = state[DEPTH]
     for i in range(n):
