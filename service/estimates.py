@@ -10,7 +10,9 @@ measures what:
   2-4 s) the first time they have been idle for a second, one worker of a host at a time
   (``calibrate_locked``), and publish it in the ``workers`` table (``calibration``,
   ``calibrated_at``); they measure it again when idle every ``calibration_interval_s``
-  (TEWS_CALIBRATION_INTERVAL_S, default 300 s). An idle worker also measures the load factor
+  (TEWS_CALIBRATION_INTERVAL_S, default 300 s). A worker gives its calibration up (and tries
+  again when next idle) as soon as a job is queued, also while it waits for the lock: a
+  queued job never waits for a calibration. An idle worker also measures the load factor
   (wall / CPU time of a 30 ms single-threaded loop) every 5 s, unless another worker of its host
   is running a job, and publishes its running mean (``load_factor``). Dask workers measure
   their calibration in the warm-up plugin (in the background); the dispatcher publishes the
@@ -48,6 +50,7 @@ import statistics
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 
 log = logging.getLogger("tews.service.estimates")
 
@@ -68,23 +71,48 @@ def solver_threads(settings) -> int:
     return max(1, (os.cpu_count() or 1) // max(int(settings.workers or 1), 1))
 
 
-def _lock_path() -> str:
+def calibration_lock_path() -> str:
+    """The file whose lock one calibration (or 2D compile) of an installation holds."""
     import tews
 
     key = hashlib.sha1(os.path.dirname(os.path.abspath(tews.__file__)).encode()).hexdigest()[:12]
     return os.path.join(tempfile.gettempdir(), f"tews-calibrate-{os.getuid()}-{key}.lock")
 
 
-def calibrate_locked() -> dict:
+LOCK_POLL_S = 0.05  # a calibration waiting for the lock asks should_stop this often
+
+
+def calibrate_locked(should_stop: Callable[[], bool] | None = None) -> dict:
     """``tews.estimate.calibrate()``, one process of a host at a time (a lock file): the
     probes of one worker must not share the cores with another's. The first caller also
-    compiles (or loads) the 2D kernels for the others."""
-    from tews.estimate import calibrate
+    compiles (or loads) the 2D kernels for the others.
 
-    with open(_lock_path(), "a") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
+    ``should_stop()`` is asked while waiting for the lock (another process may hold it for
+    seconds: its own calibration, or the API's 2D compile) and before every probe run; when it
+    returns true this raises ``tews.estimate.CalibrationAborted`` and the lock is free again.
+    A worker passes "a job is queued or I am stopping": a calibration never keeps a job
+    waiting."""
+    from tews.estimate import CalibrationAborted, calibrate
+
+    with open(calibration_lock_path(), "a") as f:
+        if should_stop is None:
+            fcntl.flock(f, fcntl.LOCK_EX)
+        else:
+            waiting = False
+            while True:
+                try:
+                    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except BlockingIOError:
+                    if should_stop():
+                        raise CalibrationAborted() from None
+                    if not waiting:
+                        waiting = True
+                        log.info("calibration waits for the lock", extra={"lock": f.name})
+                    time.sleep(LOCK_POLL_S)
+        log.info("calibration started")
         try:
-            return calibrate()
+            return calibrate(should_stop=should_stop)
         finally:
             fcntl.flock(f, fcntl.LOCK_UN)
 
@@ -93,7 +121,7 @@ def warm_2d_locked() -> None:
     """Compile or load the 2D kernels (under the calibration lock: one compiler at a time)."""
     from tews import simulation2d
 
-    with open(_lock_path(), "a") as f:
+    with open(calibration_lock_path(), "a") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
         try:
             simulation2d._compile_once()
@@ -148,10 +176,14 @@ class Estimator:
             self._stop.wait(1.0)
         if self._stop.is_set() or self._workers_calibration() is not None:
             return
+        from tews.estimate import CalibrationAborted
+
         try:  # nobody measures for us: measure here, once
-            self.own = dict(calibrate_locked(), owner="api")
+            self.own = dict(calibrate_locked(self._stop.is_set), owner="api")
             log.info("estimator calibrated in the API process",
                      extra={"seconds": round(self.own.get("seconds", 0.0), 3)})
+        except CalibrationAborted:  # the service is stopping
+            return
         except Exception as exc:
             self.error = f"calibration in the API process failed: {exc}"
             log.exception("estimator calibration failed")

@@ -95,6 +95,14 @@ class Queue:
         return None
 
     @retrying
+    def has_queued(self) -> bool:
+        """Is any job waiting to be claimed? (An idle worker's measurements give way to it.)"""
+        s = scenarios.c
+        with self.engine.connect() as conn:
+            return conn.execute(select(s.id).where(s.status == "queued").limit(1)).first() \
+                is not None
+
+    @retrying
     def heartbeat(self, job_id: str, owner: str, progress: float | None = None) -> str:
         """Renew the lease; returns "ok", "cancel" (stop: cancellation asked) or "lost"."""
         s = scenarios.c

@@ -5,10 +5,13 @@ before it claims anything, so no job waits for a compile. The first time it find
 empty it measures its cost calibration (``service.estimates.calibrate_locked``: the unit costs
 behind the estimates returned on submission, 2-4 s) and publishes it; it measures it again
 when idle every ``calibration_interval_s``, and the load of the machine every
-LOAD_PROBE_INTERVAL_S. Then it claims jobs from the index one at a time, runs them with a
-heartbeat, and records the outcome. Its solver runs on ``solver_threads`` Numba threads
-(default: the cores divided among the pool's workers). SIGTERM stops it cleanly: the
-running job is given back to the queue. When started by a pool (TEWS_WORKER_PARENT set) it dies
+LOAD_PROBE_INTERVAL_S. A calibration under way is given up when a job is queued (and measured
+again when next idle): a worker that became ready a second before the others would otherwise
+keep a burst of submissions waiting for seconds. Then it claims jobs from the index one at a
+time, runs them with a heartbeat, and records the outcome. Its solver runs on
+``solver_threads`` Numba threads (default: the cores divided among the pool's workers).
+SIGTERM stops it cleanly (a calibration under way is given up too): the running job is given
+back to the queue. When started by a pool (TEWS_WORKER_PARENT set) it dies
 with its parent (Linux parent-death signal), so killing the service leaves no stray workers.
 """
 from __future__ import annotations
@@ -62,6 +65,7 @@ class Worker:
         self._load: float | None = None
         self._threads = 1
         self._has_calibration = False
+        self._queue_checked = 0.0
 
     # --------------------------------------------------------------- heartbeat thread
     def _heartbeat(self) -> None:
@@ -106,13 +110,33 @@ class Worker:
             raise LeaseLost()
 
     # --------------------------------------------------------------- calibration
+    def _should_stop_measuring(self) -> bool:
+        """True when an idle-time measurement must give way: the worker is stopping, or a job
+        is queued (asked of the index at most every poll_s, as the idle loop would)."""
+        if self.stop.is_set():
+            return True
+        now = time.monotonic()
+        if now - self._queue_checked < self.settings.poll_s:
+            return False
+        self._queue_checked = now
+        return self.queue.has_queued()
+
     def calibrate(self) -> None:
         """Measure this worker's cost calibration and publish it (a failure is logged: the
-        estimates then use the other workers' or say they have none)."""
-        from tews.estimate import set_calibration
+        estimates then use the other workers' or say they have none).
 
+        The calibration takes seconds (more while another process holds the calibration
+        lock); it is given up as soon as a job is queued or the worker is asked to stop, and
+        measured again the next time the worker is idle: a job never waits for it."""
+        from tews.estimate import CalibrationAborted, set_calibration
+
+        self._queue_checked = time.monotonic()
         try:
-            cal = dict(calibrate_locked(), owner=self.owner)
+            cal = dict(calibrate_locked(self._should_stop_measuring), owner=self.owner)
+        except CalibrationAborted:
+            log.info("calibration given up", extra={
+                "owner": self.owner, "reason": "stopping" if self.stop.is_set() else "job queued"})
+            return
         except Exception:
             log.exception("calibration failed")
             self._calibrated = time.monotonic()  # try again after calibration_interval_s

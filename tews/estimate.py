@@ -94,6 +94,7 @@ import platform
 import statistics
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -312,7 +313,12 @@ def neighbours(dim: int, kernel: str, h_factor: float) -> float:
     return 2.0 * r if dim == 1 else math.pi * r * r
 
 
-def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS) -> dict:
+class CalibrationAborted(Exception):
+    """``calibrate(should_stop=...)`` gave up because ``should_stop()`` returned true."""
+
+
+def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS,
+              should_stop: Callable[[], bool] | None = None) -> dict:
     """This machine's unit costs (see the module doc), measured in ``repeats`` interleaved
     rounds (each round times every probe once, so that a change of load during the
     calibration moves all of them; each figure is the median over the rounds):
@@ -336,7 +342,11 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS) 
     - the wall / CPU ratio of each dimension's probes, and ``load_factor``, that of the 1D
       (single-threaded) ones.
 
-    Loads the solver first. About 2-4 s on 2 shared cores, most of it the 2D probes."""
+    Loads the solver first. About 2-4 s on 2 shared cores, most of it the 2D probes.
+
+    ``should_stop()`` is asked before every probe run (each a few to a hundred milliseconds);
+    when it returns true the calibration raises ``CalibrationAborted`` and measures nothing
+    more: a service worker calibrates only while idle and must give way to a job at once."""
     import numba
 
     from tews.core.kernels import SUPPORT
@@ -370,12 +380,16 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS) 
             loose = probe_scenario(dim, n_p, k0)
             loose["numerics"]["newton_tolerance"] = PROBE_LOOSE_TOLERANCE
             probes[(k0, size)] = load_scenario(loose)
+        if should_stop is not None and should_stop():
+            raise CalibrationAborted()
         _build(probes[(k0, "small")])  # load the kernels before timing
         per_step = {key: [] for key in probes}
         particles, its = {}, {}
         dim_pairs: list = []
         for _ in range(repeats):
             for key, sc in probes.items():
+                if should_stop is not None and should_stop():
+                    raise CalibrationAborted()
                 n, steps, _ = _loop_seconds(sc, dim_pairs)
                 particles[key], its[key] = n, dim_pairs[-1][2]
                 per_step[key].append(dim_pairs[-1][1] / max(steps, 1))  # CPU s per step

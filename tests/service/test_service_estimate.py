@@ -11,6 +11,8 @@ one at a time). The predictions include the service's feedback correction (the m
 does in operation); the test prints the model's ratio before the correction too."""
 from __future__ import annotations
 
+import fcntl
+import json
 import os
 import statistics
 import time
@@ -106,6 +108,83 @@ def test_2d_submission_and_a_deadline_are_estimated(server):
     from tews.estimate import ERROR_BAND_PCT
 
     assert est["error_band_pct"] == list(ERROR_BAND_PCT["screening"])
+
+
+def _events(srv, pid: int) -> list[dict]:
+    """The JSON log records of one process of a server (its workers log to the same file)."""
+    out = []
+    for line in srv.log_text(10**8).splitlines():
+        try:
+            e = json.loads(line)
+        except ValueError:
+            continue
+        if e.get("pid") == pid:
+            out.append(e)
+    return out
+
+
+def _wait_event(srv, pid: int, pred, after: int = 0, timeout: float = 90.0) -> int:
+    """The position in ``_events(srv, pid)`` of the first record past ``after`` that ``pred``
+    accepts."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for i, e in enumerate(_events(srv, pid)[after:], after):
+            if pred(e):
+                return i
+        time.sleep(0.05)
+    raise TimeoutError(f"no such log record of {pid}:\n{srv.log_text()}")
+
+
+def _msg(text: str, **fields):
+    return lambda e: e.get("msg") == text and all(e.get(k) == v for k, v in fields.items())
+
+
+def test_a_queued_job_does_not_wait_for_a_calibration(tmp_path):
+    """An idle worker calibrates (seconds; longer while another process holds the calibration
+    lock: another worker's calibration, the API's 2D compile); a job queued meanwhile is
+    taken at once, the calibration given up and measured again when the worker is next idle.
+    Before, the first worker to be ready calibrated for 5-7 s under load while a burst of
+    submissions waited (the restart test's intermittent failure: one worker ran the jobs one
+    after the other), and a worker waiting for the lock waited for as long as it was held.
+
+    Both cases are made certain here: the test holds the lock while the worker waits for it,
+    then lets it go and submits again once the worker's probes are under way."""
+    from service.estimates import calibration_lock_path
+
+    lock = open(calibration_lock_path(), "a")
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    srv = Server(tmp_path / "store", workers=1).start()
+    try:
+        (pid,) = srv.client.get("/healthz").json()["executor"]["pids"]
+        waits = _wait_event(srv, pid, _msg("calibration waits for the lock"))
+        sub = srv.submit(tiny("calibration-yields-1"))
+        st = srv.wait(sub["id"], timeout=60)  # it waited for the lock for ever before
+        assert st["status"] == "done", st
+        ev = _events(srv, pid)
+        started = _wait_event(srv, pid, _msg("job started", job=sub["id"]), waits)
+        gave_up = _wait_event(srv, pid, _msg("calibration given up", reason="job queued"), waits)
+        assert gave_up < started
+        assert not any(e["msg"] in ("calibration started", "worker calibrated") for e in ev)
+
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        probing = _wait_event(srv, pid, _msg("calibration started"), started)
+        sub = srv.submit(tiny("calibration-yields-2"))
+        st = srv.wait(sub["id"], timeout=60)
+        assert st["status"] == "done", st
+        started = _wait_event(srv, pid, _msg("job started", job=sub["id"]), probing)
+        gave_up = _wait_event(srv, pid, _msg("calibration given up", reason="job queued"),
+                              probing)
+        ev = _events(srv, pid)
+        assert gave_up < started
+        assert not any(e["msg"] == "worker calibrated" for e in ev[probing:started]), ev
+
+        # idle again, the worker measures its calibration in full and publishes it
+        _wait_event(srv, pid, _msg("worker calibrated"), started)
+        (w,) = [w for w in srv.client.get("/v1/workers").json()["items"] if w["pid"] == pid]
+        assert w["calibration"]["owner"] == w["id"] and w["calibrated_at"] > 0
+    finally:
+        lock.close()
+        srv.stop()
 
 
 # (name, scenario): three 1D cases (a wet dam break; a landslide with a fixed step; Thacker's

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sqlite3
 import time
 
 from svc_helpers import Server, long_run
@@ -45,27 +46,51 @@ def test_kill_worker_mid_job_is_retried_and_finishes(tmp_path):
         srv.stop()
 
 
+def _states(data) -> dict[str, tuple[str, int]]:
+    """{id: (status, attempts)} read from the index file itself (the service is dead)."""
+    conn = sqlite3.connect(f"file:{data / 'index.sqlite'}?mode=ro", uri=True)
+    try:
+        return {i: (st, n) for i, st, n in conn.execute(
+            "SELECT id, status, attempts FROM scenarios")}
+    finally:
+        conn.close()
+
+
 def test_kill_service_and_restart_every_job_finishes_once(tmp_path):
+    """kill -9 the service while two jobs run and the others are queued; started again on the
+    same store, it runs every job to completion exactly once: the interrupted ones a second
+    time (attempts 2), the queued ones and those done before the kill once."""
     data = tmp_path / "store"
     srv = Server(data, workers=2).start()
-    ids = [srv.submit(long_run(f"resume-{i}", spacing=0.004, duration=0.8 + 0.1 * i))["id"]
-           for i in range(5)]
-    # wait until two jobs are running (with progress) and the rest queued
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        items = srv.client.get("/v1/scenarios", params={"name": "resume-"}).json()["items"]
-        running = [x for x in items if x["status"] == "running" and x["progress"] > 0]
-        if len(running) == 2:
-            break
-        time.sleep(0.05)
-    assert len(running) == 2, items
-    assert sum(x["status"] == "queued" for x in items) >= 2
-    workers = srv.client.get("/healthz").json()["executor"]["pids"]
+    try:
+        ids = [srv.submit(long_run(f"resume-{i}", spacing=0.004,
+                                   duration=0.8 + 0.1 * i))["id"] for i in range(5)]
+        # wait until two jobs are running (with progress) and the rest queued: both workers
+        # take a job at once (a calibration under way gives way to them, see
+        # test_service_estimate.py::test_a_queued_job_does_not_wait_for_a_calibration)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            items = srv.client.get("/v1/scenarios", params={"name": "resume-"}).json()["items"]
+            running = [x for x in items if x["status"] == "running" and x["progress"] > 0]
+            if len(running) == 2:
+                break
+            time.sleep(0.05)
+        assert len(running) == 2, (items, srv.log_text())
+        assert sum(x["status"] == "queued" for x in items) >= 2, (items, srv.log_text())
+        workers = srv.client.get("/healthz").json()["executor"]["pids"]
+    except BaseException:
+        srv.kill()
+        raise
     srv.kill()  # kill -9 the API process
     deadline = time.monotonic() + 10
     while any(_alive(p) for p in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(_alive(p) for p in workers), "workers outlived the service"
+    # what the kill interrupted, from the index itself: a job may have ended between the poll
+    # above and the kill
+    at_kill = _states(data)
+    interrupted = {i for i, (st, _) in at_kill.items() if st == "running"}
+    assert interrupted and sum(st == "queued" for st, _ in at_kill.values()) >= 1, at_kill
 
     srv2 = Server(data, workers=2, port=srv.port).start()
     try:
@@ -73,9 +98,7 @@ def test_kill_service_and_restart_every_job_finishes_once(tmp_path):
             st = srv2.wait(sid, timeout=120)
             assert st["status"] == "done", st
             assert st["completions"] == 1, st  # none ran twice to completion
-        interrupted = {x["id"] for x in running}
-        for sid in interrupted:
-            assert srv2.client.get(f"/v1/scenarios/{sid}").json()["attempts"] == 2
+            assert st["attempts"] == (2 if sid in interrupted else 1), (st, at_kill)
     finally:
         srv2.stop()
 
