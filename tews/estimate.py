@@ -344,9 +344,11 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS,
 
     Loads the solver first. About 2-4 s on 2 shared cores, most of it the 2D probes.
 
-    ``should_stop()`` is asked before every probe run (each a few to a hundred milliseconds);
-    when it returns true the calibration raises ``CalibrationAborted`` and measures nothing
-    more: a service worker calibrates only while idle and must give way to a job at once."""
+    ``should_stop()`` is asked before every probe run, outside its timing (86 times a
+    calibration; 0.07 s apart in the median, 0.4 s at most with the 2D kernels' load, measured
+    at load average 6 on 2 cores); when it returns true the calibration raises
+    ``CalibrationAborted`` and measures nothing more: a service worker calibrates only while
+    idle and must give way to a job at once."""
     import numba
 
     from tews.core.kernels import SUPPORT
