@@ -18,20 +18,24 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 import tews
 from tews.core import integrator as ig
 from tews.core.bed import bed_elevations
 from tews.core.kernels import KERNEL_IDS, SUPPORT
 from tews.errors import SimulationError
+from tews.outputs.dataset import make_dataset
 from tews.outputs.gauges import sample_gauges_1d
 from tews.outputs.runup import shoreline_1d
 from tews.scenario import Scenario, load_scenario
 from tews.setup import bed_table, layout_1d
 from tews.sources.landslide import add_slide_elevations, pack_slides, slide_state
+
+if TYPE_CHECKING:  # xarray is imported when a result is built (tews.simulation's cold start)
+    import xarray as xr
 
 RHO = 1000.0
 # wet threshold of gauges and shoreline, as a fraction of the largest initial depth
@@ -400,10 +404,13 @@ def run(scenario: Scenario | dict | str, progress=None) -> xr.Dataset:
 
 
 def _compile_once() -> None:
-    """Trigger compilation/cache load with a tiny run of the same code path."""
+    """Compile (or load from the Numba cache) every kernel of the 1D path with a tiny run of the
+    same code (the ``warmup`` case), so that a run's ``wall_time_s`` holds no compiling and its
+    ``compile_time_s`` says what it cost. The tiny run's result Dataset is not built: that is no
+    Numba work, and the run that follows builds its own."""
     from tews.cases import get_case
 
-    _run(load_scenario(get_case("warmup")))
+    _loop(_prepare(load_scenario(get_case("warmup"))))
     _COMPILED["done"] = True
 
 
@@ -643,7 +650,7 @@ def _result(lp: _Loop, compile_seconds: float = 0.0):
     attrs.update(_budget_attrs(lp, e0, e1, kin1, pot1, out_volume))
     if lp.resumed_from:
         attrs["resumed_from"] = lp.resumed_from
-    return xr.Dataset(data_vars=data_vars, coords=coords, attrs=attrs), run
+    return make_dataset(data_vars, coords, attrs), run
 
 
 def _sleep_attrs(run: Run1D) -> dict:
