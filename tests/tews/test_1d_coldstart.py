@@ -1,9 +1,9 @@
 """The cold start of a 1D run (issue 2: under 3 s with the Numba cache present) imports only what
-the run uses, when it uses it: no xarray before a result is built, no 2D solver, no dask.array
-(xarray imports it the first time it builds a Variable the general way, 0.2-0.3 s; see
-tews/outputs/dataset.py), no NetCDF library before a file is written, no service code. Each check
-is a fresh interpreter's ``sys.modules``, so it guards the figure without timing anything
-(`tews bench speed` measures it)."""
+the run uses, when it uses it: no xarray before a result is built, no 2D solver, no dask (xarray
+imports dask.array and dask.base the first time it builds a Variable and an index the general
+way, 0.3 s; see tews/outputs/dataset.py), no NetCDF library before a file is written, no service
+code. Each check is a fresh interpreter's ``sys.modules``, so it guards the figure without
+timing anything (`tews bench speed` measures it)."""
 from __future__ import annotations
 
 import json
@@ -48,11 +48,11 @@ def test_importing_the_1d_solver_loads_no_xarray_and_no_2d_code():
     assert _loaded(mods, TWO_D + SERVICE) == []
 
 
-def test_a_1d_run_loads_no_2d_code_no_dask_array_no_netcdf():
+def test_a_1d_run_loads_no_2d_code_no_dask_no_netcdf():
     mods = _modules_after("from tews.cases import get_case\nfrom tews.simulation import run\n"
                           "ds = run(get_case('warmup'))\nassert ds['eta'].size > 0")
     assert "xarray" in mods and "tews.core.integrator" in mods
-    assert _loaded(mods, ("dask.array", "distributed", "netCDF4")) == []
+    assert _loaded(mods, ("dask", "distributed", "netCDF4")) == []
     assert _loaded(mods, TWO_D + SERVICE) == []
 
 
@@ -91,6 +91,7 @@ def test_result_dataset_is_what_xarray_builds_from_the_tuples():
     assert fast_attrs == general.attrs
     fast.attrs = general.attrs
     assert fast.identical(general)
+    assert list(fast.variables) == list(general.variables)  # the order NetCDF writes them in
     assert set(general.variables) >= {"eta", "gauge", "time", "max_runup", "particle_x"}
     for name, var in general.variables.items():
         assert fast[name].dtype == var.dtype, name

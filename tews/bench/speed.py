@@ -10,8 +10,9 @@
   ``tews.simulation.warmup()`` (every 1D kernel compiled); median of COMPILE_REPEATS;
 - cold start: a fresh process with the cache present, from before the process is started to the
   end of a watts-c2 run (``tews.simulation.run``, no file written), measured by the parent
-  around ``subprocess.run``; median of 3. Also the same for the whole ``tews run`` command
-  (case JSON in, NetCDF out).
+  around ``subprocess.run``; median of 3, with the medians of the runs' own cache loading,
+  settling and loop times. Also the same for the whole ``tews run`` command (case JSON in,
+  NetCDF out).
 """
 from __future__ import annotations
 
@@ -73,15 +74,21 @@ def compile_time(repeats: int = COMPILE_REPEATS) -> dict:
 
 
 def cold_start(repeats: int = 3) -> dict:
-    """Process start to the end of a watts-c2 run, the Numba cache present (warmed first)."""
+    """Process start to the end of a watts-c2 run, the Numba cache present (warmed first).
+
+    Each run also reports, from its result's attributes, its Numba cache loading
+    (``compile_time_s``), settling and loop wall: ``cache_load_s``, ``settle_s`` and ``loop_s``
+    are their medians; the rest of the wall is the interpreter, imports and the result."""
     code = ("from tews.cases import get_case; from tews.simulation import run; "
-            "ds = run(get_case('watts-c2')); print(ds.attrs['wall_time_s'], ds.attrs['compile_time_s'])")
+            "ds = run(get_case('watts-c2')); "
+            "print(ds.attrs['compile_time_s'], ds.attrs['settle_time_s'], ds.attrs['wall_time_s'])")
     subprocess.run([_python(), "-c", code], capture_output=True, check=True)  # cache present
-    walls = []
+    walls, parts = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        subprocess.run([_python(), "-c", code], capture_output=True, check=True)
+        r = subprocess.run([_python(), "-c", code], capture_output=True, text=True, check=True)
         walls.append(time.perf_counter() - t0)
+        parts.append([float(v) for v in r.stdout.split()[-3:]])
     cli = []
     tews_bin = str(Path(sys.executable).with_name("tews"))
     with tempfile.TemporaryDirectory() as tmp:
@@ -94,6 +101,8 @@ def cold_start(repeats: int = 3) -> dict:
                            capture_output=True, check=True)
             cli.append(time.perf_counter() - t0)
     return {"run_s": statistics.median(walls), "runs": walls,
+            **{key: statistics.median(p[k] for p in parts)
+               for k, key in enumerate(("cache_load_s", "settle_s", "loop_s"))},
             "cli_s": statistics.median(cli), "cli_runs": cli}
 
 
@@ -145,8 +154,12 @@ def markdown(res: dict) -> str:
     lines.append(f"| compile time, fresh process, empty Numba cache (`warmup()`: all 4 kernels) | "
                  f"{c['warmup_s']:.1f} s (+ import {c['import_s']:.2f} s) | reported |")
     cs = res["cold"]
+    parts = ""
+    if "cache_load_s" in cs:
+        parts = (f" (Numba cache loading {cs['cache_load_s']:.2f} s, settling "
+                 f"{cs['settle_s']:.2f} s, loop {cs['loop_s']:.2f} s)")
     lines.append(f"| cold start, cache present: process start to end of a watts-c2 run "
-                 f"(median of {len(cs['runs'])}) | {cs['run_s']:.2f} s | < 3 s |")
+                 f"(median of {len(cs['runs'])}) | {cs['run_s']:.2f} s{parts} | < 3 s |")
     lines.append(f"| the same with `tews run` (case JSON to NetCDF) | {cs['cli_s']:.2f} s | - |")
     return "\n".join(lines) + "\n"
 
