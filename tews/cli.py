@@ -283,8 +283,26 @@ def _version() -> str:
 
 
 def main(argv=None) -> int:
+    """The command; ``argv`` None: the process's own arguments (the ``tews`` command)."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    code = int(args.func(args) or 0)
+    if argv is None:  # the `tews` command itself: its process ends when it returns
+        _spare_final_collections()
+    return code
+
+
+def _spare_final_collections() -> None:
+    """Let the process exit without Python's final garbage collections.
+
+    At exit the interpreter runs full collections over every object still alive: after a 1D
+    `tews run` some 200k of them, made by numba, pandas and xarray, which live to the end
+    anyway. Measured on watts-c2 (case JSON to NetCDF, cache present): 2.42 s with them, 2.05 s
+    without. ``gc.freeze()`` moves them out of the collector's sight; the memory goes back with
+    the process. Only for the command: a caller of ``main([...])`` keeps its collector as it
+    was."""
+    import gc
+
+    gc.freeze()
 
 
 if __name__ == "__main__":

@@ -101,3 +101,16 @@ def test_result_dataset_is_what_xarray_builds_from_the_tuples():
     for name, index in general.indexes.items():
         assert fast.indexes[name].equals(index) and fast.indexes[name].dtype == index.dtype
     assert np.array_equal(fast["eta"].values, general["eta"].values, equal_nan=True)
+
+
+def test_the_command_spares_its_process_the_final_collections():
+    """`tews ...` freezes what is alive when it returns (its process ends next: Python's final
+    collections would only walk numba's, pandas' and xarray's objects); main([...]), called from
+    a program that lives on, leaves the collector alone."""
+    code = ("import gc, sys\nfrom tews.cli import main\n"
+            "assert main(['cases']) == 0 and gc.get_freeze_count() == 0\n"
+            "sys.argv = ['tews', 'cases']\nassert main() == 0\n"
+            "print(gc.get_freeze_count())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout.strip().splitlines()[-1]) > 1000
