@@ -685,7 +685,6 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
 
 def save_checkpoint_2d(lp: _Loop2D, directory=None, tag: str = ""):
     """Write the 2D loop's current state as a checkpoint (tews.checkpoint); returns its path."""
-
     from tews import checkpoint as ck
 
     run, sc = lp.run, lp.scenario
@@ -714,7 +713,6 @@ def save_checkpoint_2d(lp: _Loop2D, directory=None, tag: str = ""):
 def _restore_loop(lp: _Loop2D, path: str, arrays: dict, meta: dict) -> None:
     """Put a checkpoint's state into a loop freshly prepared for its scenario."""
     import warnings
-
 
     from tews import checkpoint as ck
 

@@ -1,9 +1,9 @@
 """Thinnest 2D variant for `tews bench effects`: the 2D step with the structures' code absent.
 
 ``advance_no_structures`` has the signature of ``tews.core.integrator2d.advance_2d``; it is a
-line-for-line copy of ``advance_2d`` / ``evaluate`` / ``accelerations`` without the two
-structure phases (the repulsion after the pair forces, the inside-a-structure check after the
-drift), which the shipped code gates by ``if flags[F_STRUCT] == 1:`` (one test per phase per
+line-for-line copy of ``advance_2d`` / ``evaluate`` / ``accelerations`` (which call the
+shipped ``sort_and_solve`` and ``pair_forces`` phases) without the two structure phases (the
+repulsion after the pair forces, the inside-a-structure check after the drift), which the shipped code gates by ``if flags[F_STRUCT] == 1:`` (one test per phase per
 step). Compiled in the process (no cache). Keep in step with tews/core/integrator2d.py: the
 benchmark checks the thin run ends bitwise in the shipped run's state.
 """
@@ -14,22 +14,16 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.boundaries.walls import build_images, wall_guard
+from tews.boundaries.walls import wall_guard
 from tews.core import integrator2d as ig
 from tews.core.bed2d import bed_fields_2d
-from tews.core.cells import G_INVC, cell_grid, cell_reach, counting_sort
-from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
-from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_slide_fields_2d
 
 from tews.core.integrator2d import (  # the shipped 2D step's slot layout
-    ALPHA, AX, AY, C_CFL, C_DT, C_G, C_MANNING, C_TOL, C_VA, C_VE, C_XLO, C_YHI, DEPTH, E00,
-    E01, E10, E11, EA, EC, ECELL, ECODE, ED, EH, EIA, EIH, ESRC, EU, EV, EVOL, EX, EY, F_CORR,
-    F_FRICTION, F_KERNEL, F_MAXIT, F_SLIDES, F_VISC, F_WALL_XLO, F_WALL_YHI, H, HCONST, HMAX,
-    HPREV, ORDER, RATE, S_DEPTH_SOLVES, S_H_HELD, S_IMAGES, S_MAX_SPEED, S_MIN_DEPTH,
-    S_NEWTON_FAIL, S_NEWTON_IT, TCELL, TCODE, TSRC, TX, TY, U, V, X, Y)
+    AX, AY, C_CFL, C_DT, C_G, C_MANNING, C_XLO, C_YHI, DEPTH, F_FRICTION, F_SLIDES,
+    F_WALL_XLO, F_WALL_YHI, H, S_MAX_SPEED, U, V, X, Y)
 GROW = ig.GROW
 
 
@@ -37,52 +31,13 @@ GROW = ig.GROW
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                   slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                   stats, force):
-    kind = flags[F_KERNEL]
-    kappa = 3.0 if kind == 0 else 2.0
     g = config[C_G]
-    bounds = config[C_XLO:C_YHI + 1]
-    is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
-    total = build_images(state[X], state[Y], state[H], n, bounds, is_wall, kappa, ext_f[TX],
-                         ext_f[TY], ext_i[TSRC], ext_i[TCODE])
-    if total > ext_f.shape[1]:
-        return GROW, -1, total
-    stats[S_IMAGES] = total - n
-    meta, nx, ny = cell_grid(ext_f[TX], ext_f[TY], state[H], total, n, kappa, 2 * total + 64)
-    inv_c = meta[G_INVC]
-    cell_start = np.empty(nx * ny + 1, dtype=np.int64)
-    counting_sort(ext_f[TX], ext_f[TY], total, meta, nx, ny, ext_i[TCELL], ext_i[ORDER],
-                  cell_start)
-    ig._fill_sorted(state, ext_f, ext_i, total)
-    fails, its, held = depth_solve_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_i[ECODE],
-                                      ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta,
-                                      cell_start, state[HCONST], state[HMAX], state[DEPTH],
-                                      state[H], state[ALPHA], state[HPREV], config[C_TOL],
-                                      flags[F_MAXIT], g, ext_f[ED], ext_f[EH], ext_f[EA],
-                                      ext_f[EIH], ext_f[EC], ext_f[EIA])
-    stats[S_NEWTON_FAIL] += fails
-    stats[S_NEWTON_IT] += its
-    stats[S_H_HELD] += held
-    stats[S_DEPTH_SOLVES] += n
-    depth = state[DEPTH]
-    for i in range(n):
-        d = depth[i]
-        if not math.isfinite(d):
-            return 1, i, 0
-        if d <= 0.0:
-            return 2, i, 0
-        if d < stats[S_MIN_DEPTH]:
-            stats[S_MIN_DEPTH] = d
-    ig._copy_to_images(ext_f, ext_i, total, False)
-    if flags[F_CORR] == 1:
-        gradient_correction_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_f[EH], ext_f[ED],
-                               ext_i[ECODE], ext_i[ECELL], total, nx, ny, inv_c, cell_start,
-                               ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11])
-        ig._copy_to_images(ext_f, ext_i, total, True)
-    # without the correction pair_forces_2d does not read E00..E11 (L = I)
-    cell_hmax = np.empty(nx * ny)
-    ring = np.empty(nx * ny, dtype=np.int64)
-    dil = np.empty(nx * ny, dtype=np.int64)
-    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dil)
+    status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(state, n, config, flags,
+                                                                     ext_f, ext_i, stats)
+    if status == GROW:
+        return GROW, -1, bad
+    if status != 0:
+        return status, bad, 0
     ax = state[AX]
     ay = state[AY]
     bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
@@ -91,11 +46,9 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
                             -g, False)
-    pair_forces_2d(kind, g, config[C_VA], config[C_VE], flags[F_VISC] == 1,
-                   flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
-                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], ext_f[E00],
-                   ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
-                   total, nx, ny, meta, cell_start, cell_hmax, dil, ax, ay, state[RATE])
+    ig.pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
+    bounds = config[C_XLO:C_YHI + 1]
+    is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)
     return 0, -1, total
 

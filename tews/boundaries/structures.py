@@ -112,20 +112,17 @@ def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, 
     """ax, ay += repulsion on every water particle near a structure; force[s] = (F_x, F_y).
 
     A particle is tested against structure s only when it lies within 2 h_i of s's box, and
-    against its boundary particles within 2 h_i (box test). Parallel over particles; each
-    particle's contribution is stored and the force summed afterwards in particle order, so
-    the result does not depend on the number of threads.
+    against its boundary particles within 2 h_i (box test). The force is the sum of the
+    reactions -m_i a_i in particle order. Serial: the loop is a box test for nearly every
+    particle (~30 us at 2,673 particles), cheaper than waking a second thread (~170 us
+    measured when it was a parallel loop).
     """
     ns = boxes.shape[0]
     nbp = bp.shape[0]
-    cx = np.zeros(n)
-    cy = np.zeros(n)
     for s in range(ns):
-        force[s, 0] = 0.0
-        force[s, 1] = 0.0
+        fxs = 0.0
+        fys = 0.0
         for i in range(n):
-            cx[i] = 0.0
-            cy[i] = 0.0
             xi = x[i]
             yi = y[i]
             hi = h[i]
@@ -148,13 +145,8 @@ def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, 
             ax[i] += sx
             ay[i] += sy
             m = rho * vol[i]
-            cx[i] = -m * sx
-            cy[i] = -m * sy
-        fxs = 0.0
-        fys = 0.0
-        for i in range(n):
-            fxs += cx[i]
-            fys += cy[i]
+            fxs += -m * sx
+            fys += -m * sy
         force[s, 0] = fxs
         force[s, 1] = fys
 

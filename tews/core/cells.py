@@ -50,6 +50,17 @@ import numpy as np
 # grid meta (float64) slots returned by cell_grid
 G_XMIN, G_YMIN, G_C, G_INVC = range(4)
 CELL_DIVISIONS = 2.0  # cells per support radius (see above)
+# The parallel loops over the sorted slots (depth solve, pair forces) cut them into this many
+# contiguous chunks: a fixed number, not the thread count, so that results are bitwise the same
+# on any number of threads; a few per thread for balance.
+N_CHUNKS = 4
+
+
+@nb.njit(cache=True, inline="always")
+def chunk_bounds(chunk, total):
+    """The sorted slots lo .. hi - 1 of chunk ``chunk`` (of N_CHUNKS) of ``total``."""
+    per = (total + N_CHUNKS - 1) // N_CHUNKS
+    return chunk * per, min((chunk + 1) * per, total)
 
 
 @nb.njit(cache=True)
@@ -152,40 +163,19 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, rin
         return big
     # separable max filter of half-width big: rows, then columns
     tmp = np.empty(ncell, dtype=np.int64)
-    w = 2 * big + 1
-    room = ((max(nx, ny) + 2 * big + w - 1) // w) * w
-    prefix = np.empty(room, dtype=np.int64)
-    suffix = np.empty(room, dtype=np.int64)
     for cy in range(ny):
-        _window_max(ring, cy * nx, 1, nx, big, tmp, prefix, suffix)
-    for cx in range(nx):
-        _window_max(tmp, cx, nx, ny, big, dilated, prefix, suffix)
+        for cx in range(nx):
+            m = 0
+            for gx in range(max(cx - big, 0), min(cx + big, nx - 1) + 1):
+                m = max(m, ring[cy * nx + gx])
+            tmp[cy * nx + cx] = m
+    for cy in range(ny):
+        for cx in range(nx):
+            m = 0
+            for gy in range(max(cy - big, 0), min(cy + big, ny - 1) + 1):
+                m = max(m, tmp[gy * nx + cx])
+            dilated[cy * nx + cx] = m
     return big
-
-
-@nb.njit(cache=True)
-def _window_max(src, first, stride, length, half, out, prefix, suffix):
-    """out[first + k stride] = max of src over the line's entries k - half .. k + half (clipped).
-
-    van Herk (1992) / Gil & Werman (1993): with blocks of w = 2 half + 1 entries, a prefix
-    maximum from each block's start and a suffix maximum to its end give every window's maximum
-    from two lookups, so the cost does not grow with the window (the walls' thin films make
-    half 5-10 cells). The entries are non-negative, so the line is padded with zeros.
-    ``prefix`` and ``suffix`` are work arrays of at least the padded line's size in blocks.
-    """
-    w = 2 * half + 1
-    size = ((length + 2 * half + w - 1) // w) * w
-    for j in range(size):
-        k = j - half
-        v = src[first + k * stride] if 0 <= k < length else 0
-        prefix[j] = v if j % w == 0 else max(prefix[j - 1], v)
-    for j in range(size - 1, -1, -1):
-        k = j - half
-        v = src[first + k * stride] if 0 <= k < length else 0
-        suffix[j] = v if j % w == w - 1 else max(suffix[j + 1], v)
-    for k in range(length):
-        # the window over padded entries k .. k + 2 half = k .. k + w - 1
-        out[first + k * stride] = max(suffix[k], prefix[k + w - 1])
 
 
 @nb.njit(cache=True)
@@ -214,11 +204,9 @@ def neighbours_cells(px, py, h, total, kappa, symmetric):
         ci = cell_of[i]
         cx = ci % nx
         cy = ci // nx
-        radius = kappa * h[i]
-        kk = max(int(math.ceil(radius * inv_c)), dil[ci]) if symmetric else \
-            int(math.ceil(radius * inv_c))
+        ki = int(math.ceil(kappa * h[i] * inv_c))
+        kk = max(ki, dil[ci]) if symmetric else ki
         found = []
-        ki = int(math.ceil(radius * inv_c))
         for gy in range(max(cy - kk, 0), min(cy + kk, ny - 1) + 1):
             for gx in range(max(cx - kk, 0), min(cx + kk, nx - 1) + 1):
                 cc = gy * nx + gx

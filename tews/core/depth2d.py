@@ -37,10 +37,11 @@ sweep's time); the sums then run over the list. A later Newton iterate with a sm
 the list (W is zero beyond its support); a larger one rebuilds it. Measured (2026-12-14, dam
 break on the column at t = 0.6 s, thread CPU time on one thread): a sweep 0.90 -> 0.69 ms.
 
-The loop runs in parallel over N_CHUNKS fixed chunks of the extended, cell-sorted arrays (images
-are skipped: they copy their parent's result afterwards). Each particle gathers its own sum over the
-cells around it (tews.core.cells), in the fixed sorted order, so the result does not depend on
-the number of threads. The walk is inline: no call taking arrays inside the loop.
+The loop runs in parallel over the fixed chunks of tews.core.cells (N_CHUNKS) of the extended,
+cell-sorted arrays (images are skipped: they copy their parent's result afterwards). Each
+particle gathers its own sum over the cells around it, in the fixed sorted order, so the result
+does not depend on the number of threads. The walk (``_list_partners``) is inlined at compile
+time (``inline="always"``): no call taking arrays inside the loop.
 """
 from __future__ import annotations
 
@@ -49,13 +50,9 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.core.cells import G_INVC
+from tews.core.cells import G_INVC, N_CHUNKS, chunk_bounds
 from tews.core.depth import FP_HOLD, JUMP_MAX, JUMP_MIN
 from tews.core.kernels import kernel
-
-# Chunks of the parallel loop: a fixed number (each particle's solve is its own, so the result
-# does not depend on the thread count either way), each with its own partner-list buffer.
-N_CHUNKS = 4
 
 
 @nb.njit(cache=True, inline="always")
@@ -99,13 +96,13 @@ def depth_solve_2d(kind, ex, ey, evol, ecode, esrc, ecell, total, nx, ny, meta, 
     failures = 0
     iterations = 0
     held = 0
-    per = (total + N_CHUNKS - 1) // N_CHUNKS
     for chunk in nb.prange(N_CHUNKS):
         # the partner list of the particle in hand: slot and r^2 (see the module docstring);
         # a particle has fewer candidates than there are points
         part_s = np.empty(total, dtype=np.int64)
         part_r2 = np.empty(total)
-        for k in range(chunk * per, min((chunk + 1) * per, total)):
+        lo, hi_slot = chunk_bounds(chunk, total)
+        for k in range(lo, hi_slot):
             if ecode[k] != 0:
                 continue
             i = esrc[k]

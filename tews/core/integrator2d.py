@@ -5,7 +5,8 @@ at the new positions, kick dt/2, implicit Manning friction. The whole loop up to
 time is one jitted call. CFL steps: dt = C min_i min(h_i / (c_i + |v_i|), sqrt(h_i / |a_i|)),
 the second (Monaghan's force criterion) for the stiff push of structures' repulsive particles.
 
-One evaluation of the accelerations (``accelerations``):
+One evaluation of the accelerations (``accelerations``; steps 1-4 are ``sort_and_solve``, the
+pair forces ``pair_forces``, shared with the benchmark's thin copy in tews.bench._thin2d):
  1. images of the particles near the four sides (tews.boundaries.walls);
  2. real particles and images binned in cells and sorted by cell (tews.core.cells), copied in
     that order into the extended arrays ``ext_f[E*, k]`` (float) and ``ext_i[E*, k]`` (int),
@@ -109,22 +110,22 @@ def _copy_to_images(ext_f, ext_i, total, with_correction):
 
 
 @nb.njit(cache=True)
-def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
-                  stats, force):
-    """Depth solve and accelerations at the current positions: (status, particle, need)."""
+def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats):
+    """Steps 1-4 of an evaluation (module docstring): images, cell sort, depth solve, images'
+    copies, Bonet-Lok matrices. Returns (status, particle or need, total, meta, nx, ny,
+    cell_start); status GROW with the count needed when the extended arrays are too short."""
     kind = flags[F_KERNEL]
     kappa = 3.0 if kind == 0 else 2.0
-    g = config[C_G]
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
     total = build_images(state[X], state[Y], state[H], n, bounds, is_wall, kappa, ext_f[TX],
                          ext_f[TY], ext_i[TSRC], ext_i[TCODE])
+    meta = np.zeros(4)
+    no_cells = np.zeros(1, dtype=np.int64)
     if total > ext_f.shape[1]:
-        return GROW, -1, total
+        return GROW, total, total, meta, 0, 0, no_cells
     stats[S_IMAGES] = total - n
     meta, nx, ny = cell_grid(ext_f[TX], ext_f[TY], state[H], total, n, kappa, 2 * total + 64)
-    inv_c = meta[G_INVC]
     cell_start = np.empty(nx * ny + 1, dtype=np.int64)
     counting_sort(ext_f[TX], ext_f[TY], total, meta, nx, ny, ext_i[TCELL], ext_i[ORDER],
                   cell_start)
@@ -133,8 +134,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
                                       ext_i[ESRC], ext_i[ECELL], total, nx, ny, meta,
                                       cell_start, state[HCONST], state[HMAX], state[DEPTH],
                                       state[H], state[ALPHA], state[HPREV], config[C_TOL],
-                                      flags[F_MAXIT], g, ext_f[ED], ext_f[EH], ext_f[EA],
-                                      ext_f[EIH], ext_f[EC], ext_f[EIA])
+                                      flags[F_MAXIT], config[C_G], ext_f[ED], ext_f[EH],
+                                      ext_f[EA], ext_f[EIH], ext_f[EC], ext_f[EIA])
     stats[S_NEWTON_FAIL] += fails
     stats[S_NEWTON_IT] += its
     stats[S_H_HELD] += held
@@ -143,22 +144,50 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     for i in range(n):
         d = depth[i]
         if not math.isfinite(d):
-            return 1, i, 0
+            return 1, i, total, meta, nx, ny, cell_start
         if d <= 0.0:
-            return 2, i, 0
+            return 2, i, total, meta, nx, ny, cell_start
         if d < stats[S_MIN_DEPTH]:
             stats[S_MIN_DEPTH] = d
     _copy_to_images(ext_f, ext_i, total, False)
     if flags[F_CORR] == 1:
         gradient_correction_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_f[EH], ext_f[ED],
-                               ext_i[ECODE], ext_i[ECELL], total, nx, ny, inv_c, cell_start,
-                               ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11])
+                               ext_i[ECODE], ext_i[ECELL], total, nx, ny, meta[G_INVC],
+                               cell_start, ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11])
         _copy_to_images(ext_f, ext_i, total, True)
-    # without the correction pair_forces_2d does not read E00..E11 (L = I)
+    return 0, -1, total, meta, nx, ny, cell_start
+
+
+@nb.njit(cache=True)
+def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start):
+    """Step 5's pair forces, added into state[AX/AY]; state[RATE] = Dd/Dt. Without the
+    correction pair_forces_2d does not read E00..E11 (L = I)."""
+    kind = flags[F_KERNEL]
+    kappa = 3.0 if kind == 0 else 2.0
     cell_hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
-    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dil)
+    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, meta[G_INVC], cell_hmax, ring, dil)
+    pair_forces_2d(kind, config[C_G], config[C_VA], config[C_VE], flags[F_VISC] == 1,
+                   flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
+                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], ext_f[E00],
+                   ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
+                   total, nx, ny, meta, cell_start, cell_hmax, dil, state[AX], state[AY],
+                   state[RATE])
+
+
+@nb.njit(cache=True)
+def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+                  slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
+                  stats, force):
+    """Depth solve and accelerations at the current positions: (status, particle, need)."""
+    g = config[C_G]
+    status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
+                                                                  ext_f, ext_i, stats)
+    if status == GROW:
+        return GROW, -1, bad
+    if status != 0:
+        return status, bad, 0
     ax = state[AX]
     ay = state[AY]
     bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
@@ -167,16 +196,13 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
                             -g, False)
-    pair_forces_2d(kind, g, config[C_VA], config[C_VE], flags[F_VISC] == 1,
-                   flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
-                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], ext_f[E00],
-                   ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
-                   total, nx, ny, meta, cell_start, cell_hmax, dil, ax, ay, state[RATE])
+    pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
+    bounds = config[C_XLO:C_YHI + 1]
+    is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)
     if flags[F_STRUCT] == 1:
         add_structure_repulsion(boxes, bp, g, config[C_RHO], state[X], state[Y], state[U],
-                                state[V], state[H],
-                                depth, state[VOL], n, ax, ay, force)
+                                state[V], state[H], state[DEPTH], state[VOL], n, ax, ay, force)
     return 0, -1, total
 
 

@@ -40,12 +40,12 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.core.cells import G_C, G_INVC, G_XMIN, G_YMIN, cell_distance2
+from tews.core.cells import (G_C, G_INVC, G_XMIN, G_YMIN, N_CHUNKS, cell_distance2,
+                             chunk_bounds)
 from tews.core.kernels import kernel, kernel_dr
 
-# Chunks of the symmetric pair loop: a fixed number (results do not depend on the thread count),
-# a few per thread for balance; each holds a 3 x total buffer (24 B per point per chunk).
-N_CHUNKS = 4
+# The pair loop runs over the fixed chunks of tews.core.cells (N_CHUNKS), each adding into its
+# own 3 x total buffer (24 B per point per chunk).
 
 # Bonet-Lok guard: where the smaller eigenvalue of the correction matrix's inverse is below this
 # (the support is about half empty, at a front or free edge) L is the identity.
@@ -124,13 +124,13 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                 n_img += 1
         images[c + 1] = images[c] + n_img
     buf = np.zeros((N_CHUNKS, 3, total))
-    per = (total + N_CHUNKS - 1) // N_CHUNKS
     for c in nb.prange(N_CHUNKS):
         acc = buf[c]
         # the partner list of the particle in hand (slots), filled without unpredictable
         # branches, then evaluated in a second loop; fewer candidates than points
         part = np.empty(total, dtype=np.int64)
-        for k in range(c * per, min((c + 1) * per, total)):
+        lo, hi_slot = chunk_bounds(c, total)
+        for k in range(lo, hi_slot):
             if ecode[k] != 0:
                 continue
             xi = ex[k]
