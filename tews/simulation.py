@@ -144,14 +144,19 @@ def wet_threshold(largest_initial_depth: float) -> float:
     return max(min(WET_FRACTION_OF_DEPTH * largest_initial_depth, WET_DEPTH_CAP_M), 1e-6)
 
 
-def kernel_moments(kernel: str, points: int = 4097) -> np.ndarray:
+def kernel_moments(kernel: str, points: int = 4097, dim: int = 1) -> np.ndarray:
     """Rows C(q) = int_{-kappa}^{q} W(|t|, 1) dt and M(q) = int_{-kappa}^{q} t W(|t|, 1) dt on
-    q in [-kappa, kappa] (1D kernel, unit h): the tables of tews.core.bed.smoothed_bed."""
-    from tews.core.kernels import kernel_w
+    q in [-kappa, kappa] (unit h): the tables of tews.core.bed.smoothed_bed. ``dim = 1``: the
+    1D kernel; ``dim = 2``: the 2D kernel's marginal along a line (tews.core.kernels.
+    marginal_kernel_2d), which smooths a 2D bed uniform in y."""
+    from tews.core.kernels import kernel_w, marginal_kernel_2d
 
     kappa = SUPPORT[kernel]
     q = np.linspace(-kappa, kappa, points)
-    w = np.array([kernel_w(KERNEL_IDS[kernel], 1, abs(v), 1.0) for v in q])
+    if dim == 2:
+        w = marginal_kernel_2d(KERNEL_IDS[kernel], q)
+    else:
+        w = np.array([kernel_w(KERNEL_IDS[kernel], 1, abs(v), 1.0) for v in q])
     dq = np.diff(q)
     c = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * dq)])
     tw = q * w

@@ -27,9 +27,9 @@ Checkpoints and restart are the 1D ones (tews.checkpoint): ``simulate_2d(...,
 checkpoint_every=S, checkpoint_dir=DIR)``, a checkpoint of the last good state when a run goes
 unstable, and ``resume_2d(path)`` (``tews run --resume``), bitwise equal to the uninterrupted
 run; what the loop carries from stop to stop is listed at "checkpoints" below.
-Still water is not settled in 2D (``numerics.settle`` is ignored): the lattice of
-tews.setup2d is normalised so that uniform water is at rest; over uneven beds the spurious
-start-up motion is what the run-up tests measure.
+Still water (tews.simulation.is_still_water) is settled before t = 0 as in 1D
+(``settle_2d``, switched by ``numerics.settle``): over an uneven bed the laid lattice is not
+exactly the discrete equilibrium; damped steps find it. On a flat bed it is one evaluation.
 """
 from __future__ import annotations
 
@@ -47,13 +47,14 @@ import xarray as xr
 import tews
 from tews.boundaries.structures import pack_structures
 from tews.core import integrator2d as ig
-from tews.core.bed2d import bed_arrays_2d, bed_fields_2d
+from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs.sample2d import sample_points_2d
 from tews.scenario import Scenario, load_scenario
 from tews.setup2d import layout_2d
-from tews.simulation import RHO, _output_times, wet_threshold
+from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
+                             wet_threshold)
 from tews.sources.landslide import pack_slides, slide_state
 from tews.sources.landslide2d import add_slide_fields_2d, pack_slides_y
 
@@ -70,7 +71,7 @@ class Run2D:
     n: int
     config: np.ndarray
     flags: np.ndarray
-    bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z)
+    bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments): bed_arrays_run
     slides: np.ndarray
     slides_y: np.ndarray
     motion_t: np.ndarray
@@ -115,7 +116,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     state[ig.H] = np.minimum(parts.h_const / np.sqrt(parts.depth0), parts.h_max)
     state[ig.ALPHA] = 1.0
     ids = np.arange(n, dtype=np.int64).reshape(1, n)
-    bed = bed_arrays_2d(scenario)
+    bed = bed_arrays_run(scenario)
     slides, mt, ms = pack_slides(scenario, bed[1], bed[2])
     slides_y = pack_slides_y(scenario)
     visc = phys.viscosity
@@ -144,6 +145,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     flags[ig.F_WALL_YLO] = int((w.y_min or "wall") == "wall")
     flags[ig.F_WALL_YHI] = int((w.y_max or "wall") == "wall")
     flags[ig.F_MAXIT] = num.newton_max_iterations
+    flags[ig.F_BED] = bed_mode(bed)
     if scenario.structures:
         spacing = float(np.min(parts.spacing))
         boxes, bp = pack_structures(scenario, spacing)
@@ -161,10 +163,62 @@ def build_run_2d(scenario: Scenario) -> Run2D:
                  extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0])})
 
 
+def bed_arrays_run(scenario: Scenario) -> tuple:
+    """tews.core.bed2d.bed_arrays_2d plus the marginal kernel's moment tables that smooth a
+    table bed (tews.core.integrator2d.bed_forces); a table bed is mirrored across the x walls
+    (``mirrored_table``)."""
+    kind, bx, bz, gx, gy, gz = bed_arrays_2d(scenario)
+    if kind == TABLE:
+        bx, bz = mirrored_table(bx, bz, scenario.domain.x, scenario.walls.x_min == "wall",
+                                scenario.walls.x_max == "wall")
+    return kind, bx, bz, gx, gy, gz, kernel_moments(scenario.numerics.kernel, dim=2)
+
+
+def mirrored_table(bed_x, bed_z, domain_x, wall_lo: bool, wall_hi: bool):
+    """The table bed inside the domain, continued beyond each x wall by its mirror image.
+
+    A wall acts through mirror images of the particles (tews.boundaries.walls): the water a
+    column near the wall sees is the mirror of the water inside, so the bed its kernel smooths
+    must be mirrored too. With the bed continued as it is (a slope cut by a wall), still water
+    by the wall is not in balance (measured on enet-grilli cut at x = 3 m on its 15 degree
+    slope: 0.03-0.05 m/s next to the wall after settling). Inside the domain the table is
+    unchanged; bed_at_points and the outputs use the original bed.
+    """
+    lo, hi = float(domain_x[0]), float(domain_x[1])
+    inner_x = np.concatenate([[lo], bed_x[(bed_x > lo) & (bed_x < hi)], [hi]])
+    inner_z = np.interp(inner_x, bed_x, bed_z)
+    xs, zs = [inner_x], [inner_z]
+    if wall_lo:
+        xs.insert(0, (2 * lo - inner_x)[::-1][:-1])
+        zs.insert(0, inner_z[::-1][:-1])
+    if wall_hi:
+        xs.append((2 * hi - inner_x)[::-1][1:])
+        zs.append(inner_z[::-1][1:])
+    if not wall_lo and bed_x[0] < lo:  # open end: the scenario's own bed beyond it
+        keep = bed_x < lo
+        xs.insert(0, bed_x[keep])
+        zs.insert(0, bed_z[keep])
+    if not wall_hi and bed_x[-1] > hi:
+        keep = bed_x > hi
+        xs.append(bed_x[keep])
+        zs.append(bed_z[keep])
+    return np.concatenate(xs), np.concatenate(zs)
+
+
+def bed_mode(bed: tuple) -> int:
+    """How the static bed acts (integrator2d.F_BED): a table bed of one level is flat (no
+    force at all), any other table bed is kernel-smoothed, a grid bed acts by its point
+    gradient."""
+    kind, _, bz = bed[0], bed[1], bed[2]
+    if kind == TABLE:
+        return ig.BED_FLAT if np.all(bz == bz[0]) else ig.BED_SMOOTHED
+    return ig.BED_POINT
+
+
 def _args(run: Run2D):
-    kind, bx, bz, gx, gy, gz = run.bed
-    return (run.config, run.flags, kind, bx, bz, gx, gy, gz, run.slides, run.slides_y,
-            run.motion_t, run.motion_s, run.slide_buf, run.boxes, run.bp)
+    kind, bx, bz, gx, gy, gz, moments = run.bed
+    return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, run.slides,
+            run.slides_y, run.motion_t, run.motion_s, run.slide_buf, run.boxes, run.bp)
 
 
 def _fail(run: Run2D, status: int, bad: int):
@@ -195,6 +249,77 @@ def advance(run: Run2D, t_end: float) -> None:
         _fail(run, status, bad)
 
 
+def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
+              damping: float = 0.05) -> dict:
+    """Settle still water into the discrete equilibrium before t = 0 (the 1D settle,
+    tews.simulation.settle, in 2D).
+
+    The lattice of tews.setup2d reproduces the laid depth by summation, but over an uneven
+    bed it is not exactly the equilibrium of the discrete equations: with the smoothed bed
+    (tews.core.integrator2d.bed_forces) the pressure weight (1 + 2 beta) / alpha is 1 + beta
+    rather than 1 at the laid state, a residual of about beta g |grad zbar| (measured 0.12
+    m/s^2 on the flanks of a 0.2 m Gaussian ridge at spacing 0.05 m, 1 % of the bed force).
+    Damped steps (v <- (1 - damping) v after each) with slides held at their start remove it;
+    then t, the step count, the statistics and the velocities are reset. Converged when the
+    largest speed is below 1e-7 sqrt(g d_max); after ``max_steps`` without, the laid state is
+    restored and the result says ``settle_converged = 0``. Only for still water
+    (tews.simulation.is_still_water) with ``numerics.settle``.
+
+    Not converging (measured): a square lattice that is unstable for the scenario's kernel
+    and h_factor (wendland 1.3: it drifts toward another arrangement), and a 2D slide, whose
+    slope is a centred difference over +-h_i (tews.sources.landslide2d), not the gradient of
+    an energy: 0.05 m/s left after 3000 steps on enet-grilli.
+    """
+    t0 = time.perf_counter()
+    g = float(run.config[ig.C_G])
+    if np.hypot(run.state[ig.AX, :run.n], run.state[ig.AY, :run.n]).max() < 1e-10 * g:
+        # at rest already (a flat bed without structures: the lattice is normalised for it)
+        return {"settle_steps": 0, "settle_time_s": time.perf_counter() - t0,
+                "settle_final_speed": 0.0, "settle_converged": True}
+    laid = run.state[:, :run.n].copy(), run.ids[:, :run.n].copy(), run.n
+    frozen = run.slides.copy()
+    if frozen.shape[0]:
+        frozen[:, 4] = 0.0  # table motion ...
+        frozen[:, 8] = run.motion_t.size - 1  # ... with one point, s = 0 (the trailing zero)
+        frozen[:, 9] = 1
+    slides, run.slides = run.slides, frozen
+    run.config[ig.C_DAMP] = damping
+    speed_scale = math.sqrt(g * float(run.state[ig.DEPTH, :run.n].max()))
+    steps = 0
+    dt_probe = run.config[ig.C_DT] if run.config[ig.C_DT] > 0 else ig.cfl_step_2d(
+        run.state, run.n, g, run.config[ig.C_CFL])
+    speed = float("inf")
+    try:
+        while steps < max_steps:
+            advance(run, run.t + chunk * dt_probe)
+            steps = run.steps
+            speed = float(np.hypot(run.state[ig.U, :run.n], run.state[ig.V, :run.n]).max())
+            if speed < 1e-7 * speed_scale:
+                break
+    finally:
+        run.slides = slides
+        run.config[ig.C_DAMP] = 0.0
+    converged = speed < 1e-7 * speed_scale
+    if not converged:
+        # no equilibrium found (an unstable lattice, a force that is no gradient): the laid
+        # state is the better start (measured on enet-grilli: the unfinished settle's state
+        # doubled the g1 error), so go back to it and say so
+        state, ids, n = laid
+        run.n = n
+        run.state[:, :n] = state
+        run.ids[:, :n] = ids
+    run.state[ig.U, :run.n] = 0.0
+    run.state[ig.V, :run.n] = 0.0
+    run.t = 0.0
+    run.steps = 0
+    run.stats[:] = 0.0
+    run.stats[ig.S_MIN_DEPTH] = np.inf
+    run.impulse[:] = 0.0
+    accelerations(run)
+    return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
+            "settle_final_speed": speed, "settle_converged": converged}
+
+
 def _update_slide_buf(run: Run2D) -> None:
     if run.slides.shape[0]:
         slide_state(run.slides, run.motion_t, run.motion_s, run.bed[1], run.bed[2], run.t,
@@ -205,7 +330,7 @@ def bed_at_points(run: Run2D, x, y) -> np.ndarray:
     """z_b(x, y, t) at points (static bed plus slides at the run's time)."""
     x = np.ascontiguousarray(x, dtype=np.float64).ravel()
     y = np.ascontiguousarray(y, dtype=np.float64).ravel()
-    kind, bx, bz, gx, gy, gz = run.bed
+    kind, bx, bz, gx, gy, gz, _ = run.bed
     z, dummy_x, dummy_y = np.empty(x.size), np.empty(x.size), np.empty(x.size)
     bed_fields_2d(kind, bx, bz, gx, gy, gz, x, y, x.size, z, dummy_x, dummy_y, 0.0, True)
     if run.slides.shape[0]:
@@ -494,8 +619,16 @@ def simulate_2d(scenario: Scenario | dict | str, progress=None,
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
          checkpoint_every: float | None = None, checkpoint_dir=None, resume_from=None):
     run = build_run_2d(scenario)
+    settled = {"settle_steps": 0, "settle_time_s": 0.0}
     if resume_from is None:  # on resume the checkpoint has the accelerations, force, stats
         accelerations(run)
+        if scenario.numerics.settle and is_still_water(scenario):
+            try:
+                settled = settle_2d(run)
+            except SimulationError as exc:
+                raise SimulationError(f"{exc.what} (while settling the initial still water, "
+                                      f"{exc.step} damped steps before t = 0)", 0.0, 0,
+                                      exc.particle, exc.position) from None
     times = _output_times(scenario)
     outputs = scenario.outputs
     gauge_w = GaugeWriter2D(run, times.size) if outputs.gauges else None
@@ -582,8 +715,9 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "energy_relative_change": float((e1 - e0) / max(abs(e0), 1e-300)),
         "momentum_x_initial": float(px0), "momentum_y_initial": float(py0),
         "momentum_x_final": float(px1), "momentum_y_final": float(py1),
-        "settle_steps": 0,
-        "settle_time_s": 0.0,
+        "settle_steps": int(settled["settle_steps"]),
+        "settle_time_s": float(settled["settle_time_s"]),
+        "settle_converged": int(settled.get("settle_converged", True)),
         "wall_reflections": int(stats[ig.S_REFLECT]),
         "newton_failures": int(stats[ig.S_NEWTON_FAIL]),
         "h_held_count": int(stats[ig.S_H_HELD]),

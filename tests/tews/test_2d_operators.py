@@ -156,7 +156,8 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
     hmax = np.empty(nx * ny)
     cell_reach(srt["h"], n, start, nx, ny, 2.0, meta[G_INVC], hmax, ring, dil)
     one, zero = np.ones(n), np.zeros(n)
-    # what the depth solve leaves per slot for the momentum equation
+    # what the depth solve leaves per slot for the momentum equation (the pressure weights
+    # are 1 / alpha themselves on a flat bed, integrator2d.bed_forces)
     inv = (1.0 / srt["h"], np.sqrt(g * srt["d"]), 1.0 / srt["a"])
     results, before = [], nb.get_num_threads()
     try:
@@ -164,7 +165,7 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
             nb.set_num_threads(threads)
             ax, ay, rate = np.zeros(n), np.zeros(n), np.zeros(n)
             pair_forces_2d(kind, g, va, ve, True, False, srt["x"], srt["y"], srt["u"], srt["v"],
-                           srt["vol"], srt["h"], srt["d"], *inv, one, zero, zero, one,
+                           srt["vol"], srt["h"], srt["d"], *inv, inv[2], one, zero, zero, one,
                            np.ascontiguousarray(code[order]), order.copy(),
                            np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
                            hmax, dil, ax, ay, rate)
@@ -183,7 +184,7 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
     code[:] = 0
     ax, ay, rate = np.zeros(n), np.zeros(n), np.zeros(n)
     pair_forces_2d(kind, g, va, ve, True, False, srt["x"], srt["y"], srt["u"], srt["v"],
-                   srt["vol"], srt["h"], srt["d"], *inv, one, zero, zero, one,
+                   srt["vol"], srt["h"], srt["d"], *inv, inv[2], one, zero, zero, one,
                    np.zeros(n, dtype=np.int64), order.copy(),
                    np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
                    hmax, dil, ax, ay, rate)

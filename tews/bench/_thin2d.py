@@ -16,7 +16,6 @@ import numpy as np
 
 from tews.boundaries.walls import wall_guard
 from tews.core import integrator2d as ig
-from tews.core.bed2d import bed_fields_2d
 from tews.core.friction import manning_friction_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_slide_fields_2d
@@ -29,7 +28,7 @@ GROW = ig.GROW
 
 @nb.njit
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
+                  bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                   stats, force):
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(state, n, config, flags,
@@ -40,8 +39,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         return status, bad, 0
     ax = state[AX]
     ay = state[AY]
-    bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
-                  ax, ax, ay, -g, False)
+    ig.bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+                  bed_moments, ext_f, ext_i, total)
     if flags[F_SLIDES] == 1:
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
@@ -54,11 +53,12 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 
 
 @nb.njit
-def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, slides,
+def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+             bed_moments, slides,
              slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                          grid_x, grid_y, grid_z, slides, slides_y, motion_t,
+                                          grid_x, grid_y, grid_z, bed_moments, slides, slides_y, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -70,7 +70,7 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 
 @nb.njit
 def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y,
-                          grid_z, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t,
+                          grid_z, bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t,
                           t_end, ext_f, ext_i, stats, force, impulse):
     steps = 0
     g = config[C_G]
@@ -98,7 +98,7 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                             grid_x, grid_y, grid_z, slides, slides_y,
+                                             grid_x, grid_y, grid_z, bed_moments, slides, slides_y,
                                              motion_t, motion_s, slide_buf, boxes, bp, t,
                                              ext_f, ext_i, stats, force)
         if status != 0:
@@ -109,6 +109,8 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
         ig._kick(state, n, dt)
         if flags[F_FRICTION] == 1:
             manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
+        if config[ig.C_DAMP] > 0.0:
+            ig.damp_velocities(state, n, config[ig.C_DAMP])
         for i in range(n):
             s2 = math.hypot(state[U, i], state[V, i])
             if not math.isfinite(s2):

@@ -13,7 +13,8 @@ pair forces ``pair_forces``, shared with the benchmark's thin copy in tews.bench
     so that each cell's particles are contiguous in memory;
  3. depth solve (tews.core.depth2d), images copy their parent's depth, h and alpha;
  4. Bonet-Lok matrices if asked (tews.core.momentum2d), identity otherwise;
- 5. bed (and slide) slope, pair forces (tews.core.momentum2d), the walls' guard against fast
+ 5. bed forces (``bed_forces``: the kernel-smoothed table bed, or a grid bed's point slope)
+    and slide slope, pair forces (tews.core.momentum2d), the walls' guard against fast
     fronts (tews.boundaries.walls.wall_guard), structures' repulsion
     (tews.boundaries.structures), whose reaction is the force on each structure.
 The extended arrays grow when the images outnumber their capacity (they are returned).
@@ -30,6 +31,7 @@ import numpy as np
 
 from tews.boundaries.structures import add_structure_repulsion, inside_structure
 from tews.boundaries.walls import build_images, image_signs, wall_guard
+from tews.core.bed import smoothed_bed
 from tews.core.bed2d import bed_fields_2d
 from tews.core.cells import G_INVC, cell_grid, cell_reach, counting_sort
 from tews.core.depth2d import depth_solve_2d
@@ -40,8 +42,8 @@ from tews.sources.landslide2d import add_slide_fields_2d
 
 X, Y, U, V, VOL, HCONST, HMAX, DEPTH, H, ALPHA, AX, AY, RATE, HPREV = range(14)
 N_FIELDS = 14
-EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA = range(17)
-N_EXT_F = 17
+EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA, EPW = range(18)
+N_EXT_F = 18
 ESRC, ECODE, ECELL, TSRC, TCODE, TCELL, ORDER, REALPOS = range(8)
 N_EXT_I = 8
 
@@ -56,11 +58,14 @@ STATUS = {
 }
 GROW = 7  # internal: the extended arrays are too small
 
-C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO = range(12)
-N_CONFIG = 12
+C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP = range(13)
+N_CONFIG = 13  # C_DAMP: velocity damping per step, only while settling (tews.simulation2d.settle_2d)
 (F_KERNEL, F_VISC, F_FRICTION, F_CORR, F_SLIDES, F_STRUCT, F_WALL_XLO, F_WALL_XHI, F_WALL_YLO,
- F_WALL_YHI, F_MAXIT) = range(11)
-N_FLAGS = 11
+ F_WALL_YHI, F_MAXIT, F_BED) = range(12)
+N_FLAGS = 12
+# F_BED: how the static bed acts (tews.simulation2d.bed_mode): none (flat), the kernel-smoothed
+# table bed (flat in y), the point gradient of a grid bed
+BED_FLAT, BED_SMOOTHED, BED_POINT = 0, 1, 2
 (S_NEWTON_FAIL, S_NEWTON_IT, S_OUT_VOL, S_MIN_DEPTH, S_MAX_SPEED, S_DEPTH_SOLVES, S_IMAGES,
  S_REFLECT, S_H_HELD) = range(9)
 N_STATS = 9
@@ -161,25 +166,80 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats):
 @nb.njit(cache=True)
 def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start):
     """Step 5's pair forces, added into state[AX/AY]; state[RATE] = Dd/Dt. Without the
-    correction pair_forces_2d does not read E00..E11 (L = I)."""
+    correction pair_forces_2d does not read E00..E11 (L = I). The pressure weights are
+    ext_f[EPW] where bed_forces wrote them (a smoothed bed), else 1 / alpha itself."""
     kind = flags[F_KERNEL]
     kappa = 3.0 if kind == 0 else 2.0
     cell_hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
     cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, meta[G_INVC], cell_hmax, ring, dil)
+    # the pressure weights: written by bed_forces for a smoothed bed, else 1 / alpha itself
+    weights = ext_f[EPW] if flags[F_BED] == BED_SMOOTHED else ext_f[EIA]
     pair_forces_2d(kind, config[C_G], config[C_VA], config[C_VE], flags[F_VISC] == 1,
                    flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
-                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], ext_f[E00],
+                   ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], weights, ext_f[E00],
                    ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
                    total, nx, ny, meta, cell_start, cell_hmax, dil, state[AX], state[AY],
                    state[RATE])
 
 
 @nb.njit(cache=True)
+def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+               bed_moments, ext_f, ext_i, total):
+    """state[AX/AY] = the static bed's acceleration (the pair forces add to it).
+
+    - BED_FLAT: zero.
+    - BED_SMOOTHED (a table bed, uniform in y): the bed the column sees is the bed smoothed by
+      its kernel, zbar(x, h) = int int z_b(x') W(|x - x'|, h) dx' dy', which for a bed uniform
+      in y is the 1D smoothing by the kernel's marginal (``bed_moments``, tews.simulation.
+      kernel_moments(dim=2); exact for the piecewise-linear table, tews.core.bed.smoothed_bed).
+      From the Lagrangian's bed term sum_i m_i g zbar(x_i, h_i), h_i = h_const_i / d_i^(1/2):
+      a_i = -g d zbar/dx, and the d zbar/dh part, -g (d zbar/dh)(dh_i/dd_i) grad d_i, joins the
+      pressure term as the weight (1 + 2 beta_i) / alpha_i, beta_i = -(h_i / (2 d_i)) d zbar/dh
+      (the 1D construction, tews.core.integrator.accelerations, with D = 2). A column whose h
+      does not follow its depth (at its thin-film cap, or held: alpha = 1) gets beta = 0.
+      Why smoothed: a column's depth is a kernel average, so still water over a kink balances
+      the kernel-averaged bed, not the point slope (measured: a 2D lake over a ramp's kinks,
+      tests/tews/test_2d_lake_at_rest.py).
+    - BED_POINT (a grid bed): -g grad z_b at the particle (bilinear patch), not smoothed.
+    """
+    ax = state[AX]
+    ay = state[AY]
+    mode = flags[F_BED]
+    if mode == BED_FLAT:
+        ax[:n] = 0.0
+        ay[:n] = 0.0
+        return
+    if mode == BED_POINT:
+        bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
+                      ax, ax, ay, -g, False)
+        return
+    kappa = 3.0 if flags[F_KERNEL] == 0 else 2.0
+    dzdh = np.empty(n)
+    smoothed_bed(bed_x, bed_z, state[X], state[H], n, np.empty(0), ax, dzdh, bed_moments, kappa)
+    h = state[H]
+    depth = state[DEPTH]
+    alpha = state[ALPHA]
+    hmax = state[HMAX]
+    pos = ext_i[REALPOS]
+    for i in range(n):
+        ax[i] *= -g
+        ay[i] = 0.0
+        beta = 0.0
+        if h[i] < hmax[i] and alpha[i] != 1.0:
+            beta = -0.5 * h[i] / depth[i] * dzdh[i]
+        p = pos[i]
+        ext_f[EPW, p] = ext_f[EIA, p] * (1.0 + 2.0 * beta)
+    for s in range(total):
+        if ext_i[ECODE, s] != 0:
+            ext_f[EPW, s] = ext_f[EPW, pos[ext_i[ESRC, s]]]
+
+
+@nb.njit(cache=True)
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
-                  stats, force):
+                  bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t,
+                  ext_f, ext_i, stats, force):
     """Depth solve and accelerations at the current positions: (status, particle, need)."""
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
@@ -190,8 +250,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         return status, bad, 0
     ax = state[AX]
     ay = state[AY]
-    bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
-                  ax, ax, ay, -g, False)
+    bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, bed_moments,
+               ext_f, ext_i, total)
     if flags[F_SLIDES] == 1:
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
@@ -207,12 +267,14 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 
 
 @nb.njit(cache=True)
-def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, slides,
-             slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+             bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f,
+             ext_i, stats, force):
     """``accelerations``, growing the extended arrays as needed: (status, bad, ext_f, ext_i)."""
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                          grid_x, grid_y, grid_z, slides, slides_y, motion_t,
+                                          grid_x, grid_y, grid_z, bed_moments, slides,
+                                          slides_y, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -318,8 +380,17 @@ def _kick(state, n, dt):
 
 
 @nb.njit(cache=True)
+def damp_velocities(state, n, damping):
+    """v <- (1 - damping) v: the settling step's friction (tews.simulation2d.settle_2d)."""
+    f = 1.0 - damping
+    for i in range(n):
+        state[U, i] *= f
+        state[V, i] *= f
+
+
+@nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, t_end, ext_f,
+               bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, t_end, ext_f,
                ext_i, stats, force, impulse):
     """Step from t to t_end (the last step lands on t_end); state[AX/AY] must hold a(t).
 
@@ -356,9 +427,9 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                             grid_x, grid_y, grid_z, slides, slides_y,
-                                             motion_t, motion_s, slide_buf, boxes, bp, t,
-                                             ext_f, ext_i, stats, force)
+                                             grid_x, grid_y, grid_z, bed_moments, slides,
+                                             slides_y, motion_t, motion_s, slide_buf, boxes,
+                                             bp, t, ext_f, ext_i, stats, force)
         if status != 0:
             return t, n, steps, status, bad, ext_f, ext_i
         for s in range(ns):
@@ -367,6 +438,8 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
         _kick(state, n, dt)
         if flags[F_FRICTION] == 1:
             manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
+        if config[C_DAMP] > 0.0:
+            damp_velocities(state, n, config[C_DAMP])
         for i in range(n):
             s2 = math.hypot(state[U, i], state[V, i])
             if not math.isfinite(s2):

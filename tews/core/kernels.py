@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numba as nb
+import numpy as np
 
 KERNEL_IDS = {"quintic": 0, "cubic": 1, "wendland": 2, "johnson": 3}
 SUPPORT = {"quintic": 3.0, "cubic": 2.0, "wendland": 2.0, "johnson": 2.0}
@@ -124,3 +125,29 @@ def kernel_dr(kind: int, dim: int, r: float, inv_h: float) -> float:
     if dim == 2:
         norm *= inv_h
     return norm * df
+
+
+@nb.njit(cache=True)
+def marginal_kernel_2d(kind: int, q, n_t: int = 1024):
+    """W_m(q) = int W_2D(sqrt(q^2 + t^2), 1) dt over the line at distance q from the centre.
+
+    The bed of a 2D column uniform in y (a ``table`` bed: flat, slope, points) is smoothed by
+    the 2D kernel exactly as a 1D bed is by W_m (tews.core.bed.smoothed_bed): integrating the
+    kernel over y first leaves this 1D kernel, itself of unit integral. Gauss-Legendre-free:
+    the composite midpoint rule on [0, sqrt(kappa^2 - q^2)] in the variable t = s^2 / L (the
+    substitution removes the square-root end behaviour), n_t points.
+    """
+    kappa = 3.0 if kind == 0 else 2.0
+    out = np.zeros(q.size)
+    for k in range(q.size):
+        qq = abs(q[k])
+        if qq >= kappa:
+            continue
+        half = math.sqrt(kappa * kappa - qq * qq)
+        acc = 0.0
+        for m in range(n_t):
+            s = (m + 0.5) / n_t
+            t = half * s * s
+            acc += kernel_w(kind, 2, math.sqrt(qq * qq + t * t), 1.0) * 2.0 * half * s
+        out[k] = 2.0 * acc / n_t
+    return out

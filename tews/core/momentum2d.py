@@ -1,9 +1,14 @@
 """The momentum equation in 2D: variational pressure term, Monaghan viscosity, Bonet-Lok matrix.
 
-From the Lagrangian L = sum_i m_i (|v_i|^2 / 2 - g z_b(x_i) - g d_i / 2) (sph-nswe.md):
+From the Lagrangian L = sum_i m_i (|v_i|^2 / 2 - g zbar_b(x_i, h_i) - g d_i / 2) (sph-nswe.md):
 
-    Dv_i/Dt = -(g/2) sum_j V_j [ L_i grad_i W_ij(h_i) / alpha_i + L_j grad_i W_ij(h_j) / alpha_j ]
-              - sum_j V_j Pi_ij grad_i W_ij(h_ij)  - g grad z_b(x_i, t)
+    Dv_i/Dt = -(g/2) sum_j V_j [ L_i grad_i W_ij(h_i) w_i + L_j grad_i W_ij(h_j) w_j ]
+              - sum_j V_j Pi_ij grad_i W_ij(h_ij)  - g grad zbar_b(x_i, h_i, t)
+
+with the pressure weight w_i = (1 + 2 beta_i) / alpha_i: beta_i is the smoothed bed's
+h-derivative term (tews.core.integrator2d.bed_forces; 0 on a flat or grid bed, where
+w_i = 1 / alpha_i). zbar_b is the kernel-smoothed bed for a table bed, the point bed for a
+grid bed; slides add their centred-difference slope (tews.sources.landslide2d).
 
 with grad_i W_ij(h) = dW/dr(r_ij, h) x_ij / r_ij, x_ij = x_i - x_j. L_i is the 2 x 2 Bonet & Lok
 (1999) matrix (identity when the switch is off). Since grad_j W_ij = -grad_i W_ij, the pair
@@ -16,7 +21,7 @@ with pair means c_ij, d_ij, h_ij; grad W_ij(h_ij) is the mean of grad W_ij(h_i) 
 (as in 1D, equal to O(dh^2)).
 
 Each pair once (Newton's third law in the code, not only in the sums). The bracket
-B_ij = L_i grad_i W_ij(h_i) / alpha_i + L_j grad_i W_ij(h_j) / alpha_j is antisymmetric (B_ji =
+B_ij = L_i grad_i W_ij(h_i) w_i + L_j grad_i W_ij(h_j) w_j is antisymmetric (B_ji =
 -B_ij), as are x_ij / r_ij and the viscous term, so one evaluation of the two kernels serves both
 particles: a_i += -(g/2) V_j B_ij - V_j P_ij e_ij and a_j += (g/2) V_i B_ij + V_i P_ij e_ij, with
 P_ij = Pi_ij grad W(h_ij). The real particle of lower sorted slot owns a real pair; a pair with a
@@ -53,15 +58,21 @@ CORRECTION_MIN_EIGENVALUE = 0.5
 
 
 @nb.njit(cache=True, inline="always")
-def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, r2, h_i, h_j, inv_h_i,
-                     inv_h_j, du, dv, d_i, d_j, c_i, c_j, inv_alpha_i, inv_alpha_j, l00i, l01i,
-                     l10i, l11i, l00j, l01j, l10j, l11j, half_g, vol_i, vol_j):
+def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, h_i, h_j, inv_h_i,
+                     inv_h_j, du, dv, d_i, d_j, c_i, c_j, pw_i, pw_j,
+                     l00i, l01i, l10i, l11i, l00j, l01j, l10j, l11j, half_g, vol_i, vol_j):
     """(a_ix, a_iy, a_jx, a_jy, rate_i, rate_j): what the pair (i, j) adds to each (scalars).
 
-    du, dv = v_i - v_j; dx, dy = x_i - x_j, r2 = |x_ij|^2 > 0. The per-particle 1 / h,
+    du, dv = v_i - v_j; dx, dy = x_i - x_j, with r2 = |x_ij|^2 > 0. The per-particle 1 / h,
     c = sqrt(g d) and 1 / alpha come precomputed (tews.core.depth2d): one square root and,
-    for an approaching pair, one division per pair.
+    for an approaching pair, one division per pair. pw_i is the pressure weight
+    (1 + 2 beta_i) / alpha_i of the bracket (tews.core.integrator2d.bed_forces: beta_i, the
+    smoothed bed's h-derivative term, is 0 on a flat bed, where pw_i is 1 / alpha_i itself).
+    The rates come without their 1 / alpha factor, which the caller applies once per sum (the
+    call stays within 30 arguments: CPython packs a longer call into *args, which Numba cannot
+    inline).
     """
+    r2 = dx * dx + dy * dy
     inv_r = 1.0 / math.sqrt(r2)
     r = r2 * inv_r
     dwi = kernel_dr(kind, 2, r, inv_h_i)
@@ -72,8 +83,8 @@ def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, r2, h_i,
     giy = dwi * ey
     gjx = dwj * ex
     gjy = dwj * ey
-    bx = (l00i * gix + l01i * giy) * inv_alpha_i + (l00j * gjx + l01j * gjy) * inv_alpha_j
-    by = (l10i * gix + l11i * giy) * inv_alpha_i + (l10j * gjx + l11j * gjy) * inv_alpha_j
+    bx = (l00i * gix + l01i * giy) * pw_i + (l00j * gjx + l01j * gjy) * pw_j
+    by = (l10i * gix + l11i * giy) * pw_i + (l10j * gjx + l11j * gjy) * pw_j
     fx = -half_g * bx
     fy = -half_g * by
     if use_viscosity:
@@ -86,14 +97,14 @@ def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, r2, h_i,
               / ((r2 + visc_eps * hm * hm) * 0.5 * (d_i + d_j)))
         fx -= pg * ex
         fy -= pg * ey
-    rate_i = vol_j * (du * gix + dv * giy) * inv_alpha_i
-    rate_j = vol_i * (du * gjx + dv * gjy) * inv_alpha_j
+    rate_i = vol_j * (du * gix + dv * giy)
+    rate_j = vol_i * (du * gjx + dv * gjy)
     return vol_j * fx, vol_j * fy, -vol_i * fx, -vol_i * fy, rate_i, rate_j
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath={"reassoc", "contract"})
 def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_correction, ex, ey,
-                   eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, e00, e01, e10, e11,
+                   eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, epw, e00, e01, e10, e11,
                    ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated, ax,
                    ay, rate):
     """ax[i], ay[i] += pressure and viscous accelerations of each real i; rate[i] = Dd/Dt.
@@ -142,6 +153,7 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             di = ed[k]
             ci_ = ecelerity[k]
             iai = einv_alpha[k]
+            pwi = epw[k]
             vol_i = evol[k]
             if use_correction:
                 l00, l01, l10, l11 = e00[k], e01[k], e10[k], e11[k]
@@ -204,20 +216,20 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                 else:
                     m00, m01, m10, m11 = 1.0, 0.0, 0.0, 1.0
                 fix, fiy, fjx, fjy, ri, rj = pair_exchange_2d(
-                    kind, visc_alpha, visc_eps, use_viscosity, dx, dy, dx * dx + dy * dy, hi,
+                    kind, visc_alpha, visc_eps, use_viscosity, dx, dy, hi,
                     eh[s], ihi, einv_h[s], ui - eu[s], vi - ev[s], di, ed[s], ci_, ecelerity[s],
-                    iai, einv_alpha[s], l00, l01, l10, l11, m00, m01, m10, m11, half_g, vol_i,
-                    evol[s])
+                    pwi, epw[s], l00, l01, l10, l11, m00, m01, m10, m11,
+                    half_g, vol_i, evol[s])
                 sx += fix
                 sy += fiy
                 sr += ri
                 if ecode[s] == 0:
                     acc[0, s] += fjx
                     acc[1, s] += fjy
-                    acc[2, s] += rj
+                    acc[2, s] += rj * einv_alpha[s]
             acc[0, k] += sx
             acc[1, k] += sy
-            acc[2, k] += sr
+            acc[2, k] += sr * iai
     for k in range(total):
         if ecode[k] != 0:
             continue

@@ -1,0 +1,118 @@
+"""2D still water over uneven table beds stays at rest (sph-nswe.md "Hard cases": lake at rest).
+
+The bed the columns see is the bed smoothed by the 2D kernel (tews.core.integrator2d.
+bed_forces, via the kernel's marginal), mirrored across x walls, and still water is settled
+before t = 0 (tews.simulation2d.settle_2d). Measured before either (quintic, spacing 0.05 m,
+5 s): a Gaussian ridge 7.2e-3 m/s, a ramp with two slope kinks 6.6e-3 m/s; after: 4e-8 and
+1e-6 m/s. Bounds: largest speed 1e-5 m/s over 5 s (the 1D lake's bound is 1e-3 m/s over
+20 s), surface change 1e-4 m.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from tews import simulation2d as s2
+from tews.core import integrator2d as ig
+from tews.core.kernels import KERNEL_IDS, marginal_kernel_2d, kernel_w
+from tews.scenario import Scenario
+from tews.simulation import kernel_moments
+
+
+def lake(bed: dict, duration: float = 5.0, walls: str = "wall", **numerics) -> dict:
+    return {"name": "lake-2d", "dim": 2, "domain": {"x": [0.0, 4.0], "y": [0.0, 1.0]},
+            "bed": bed, "water": {"level": 0.0},
+            "walls": {"x_min": walls, "x_max": walls, "y_min": "wall", "y_max": "wall"},
+            "numerics": {"spacing": 0.05, "kernel": "quintic", "h_factor": 1.3, "cfl": 0.25,
+                         **numerics},
+            "duration": duration,
+            "outputs": {"gauges": [{"name": "G", "x": 2.0, "y": 0.5}], "gauge_dt": 0.5}}
+
+
+RIDGE = {"kind": "points", "x": [0.0] + [1.0 + 0.01 * k for k in range(201)] + [4.0],
+         "z": [-0.5] + [round(-0.5 + 0.2 * math.exp(-((1.0 + 0.01 * k - 2.0) / 0.3) ** 2), 12)
+                        for k in range(201)] + [-0.5]}
+RAMP = {"kind": "points", "x": [0.0, 1.5, 2.5, 4.0], "z": [-0.5, -0.5, -0.3, -0.3]}
+# a slope cut by both x walls: the smoothed bed is mirrored there (simulation2d.mirrored_table)
+CUT_SLOPE = {"kind": "points", "x": [0.0, 4.0], "z": [-0.3, -0.6]}
+
+
+def test_marginal_kernel_has_unit_integral_and_matches_the_2d_kernel_along_a_line():
+    for name, kid in KERNEL_IDS.items():
+        q = np.linspace(-3.0, 3.0, 6001)
+        w = marginal_kernel_2d(kid, q)
+        assert abs(np.trapezoid(w, q) - 1.0) < 1e-5, name
+        assert np.allclose(w, w[::-1])  # even
+        # at q = 0.4: a direct fine sum of W_2D along the line
+        t = np.linspace(-3.0, 3.0, 60001)
+        direct = np.trapezoid([kernel_w(kid, 2, math.hypot(0.4, v), 1.0) for v in t], t)
+        assert abs(marginal_kernel_2d(kid, np.array([0.4]))[0] - direct) < 1e-5 * max(direct, 1)
+        m = kernel_moments(name, dim=2)
+        assert m[0, 0] == 0.0 and abs(m[0, -1] - 1.0) < 1e-12 and abs(m[1, -1]) < 1e-12
+
+
+def test_the_smoothed_table_bed_equals_a_direct_2d_convolution():
+    """bed_forces' d zbar/dx against a brute-force 2D convolution of the ramp with W."""
+    from tews.core.bed import smoothed_bed
+
+    kid = KERNEL_IDS["quintic"]
+    moments = kernel_moments("quintic", dim=2)
+    bx = np.array(RAMP["x"], dtype=float)
+    bz = np.array(RAMP["z"], dtype=float)
+    x = np.array([1.45, 1.5, 1.62, 2.49, 3.0])
+    h = np.full(x.size, 0.065)
+    z = np.empty(x.size)
+    gx = np.empty(x.size)
+    gh = np.empty(x.size)
+    smoothed_bed(bx, bz, x, h, x.size, z, gx, gh, moments, 3.0)
+    s = np.linspace(-0.2, 0.2, 801)
+    sx, sy = np.meshgrid(s, s)
+    w = np.vectorize(lambda r: kernel_w(kid, 2, r, 0.065))(np.hypot(sx, sy))
+    da = (s[1] - s[0]) ** 2
+    for k, xi in enumerate(x):
+        direct = np.sum(np.interp(xi + sx, bx, bz) * w) * da
+        assert abs(z[k] - direct) < 2e-6
+        dd = (np.sum(np.interp(xi + 1e-4 + sx, bx, bz) * w)
+              - np.sum(np.interp(xi - 1e-4 + sx, bx, bz) * w)) * da / 2e-4
+        assert abs(gx[k] - dd) < 1e-3
+
+
+@pytest.mark.parametrize("bed", [RIDGE, RAMP, CUT_SLOPE], ids=["ridge", "ramp", "cut-slope"])
+def test_still_water_over_an_uneven_table_bed_stays_at_rest(bed):
+    sc = Scenario.model_validate(lake(bed))
+    run = s2.build_run_2d(sc)
+    assert run.flags[ig.F_BED] == ig.BED_SMOOTHED
+    s2.accelerations(run)
+    settled = s2.settle_2d(run)
+    assert settled["settle_converged"], settled
+    eta0 = s2.surface(run).copy()
+    vmax = 0.0
+    for t in (1.0, 2.0, 3.0, 4.0, 5.0):
+        s2.advance(run, t)
+        n = run.n
+        vmax = max(vmax, float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max()))
+    deta = float(np.abs(s2.surface(run) - eta0).max())
+    assert vmax < 1e-5, vmax
+    assert deta < 1e-4, deta
+
+
+def test_without_settling_the_laid_lattice_moves_and_the_result_says_if_it_settled():
+    """The settle is what brings the ridge to rest (the laid lattice is 1 % off balance), and
+    simulate_2d records it."""
+    sc = Scenario.model_validate(lake(RIDGE, duration=1.0, settle=False))
+    run = s2.build_run_2d(sc)
+    s2.accelerations(run)
+    s2.advance(run, 1.0)
+    n = run.n
+    assert np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max() > 1e-3
+    ds, _ = s2.simulate_2d(lake(RIDGE, duration=0.5))
+    assert ds.attrs["settle_steps"] > 0 and ds.attrs["settle_converged"] == 1
+
+
+def test_a_flat_bed_costs_no_bed_force_and_no_settling():
+    sc = Scenario.model_validate(lake({"kind": "flat", "z": -0.5}))
+    run = s2.build_run_2d(sc)
+    assert run.flags[ig.F_BED] == ig.BED_FLAT
+    ds, _ = s2.simulate_2d(lake({"kind": "flat", "z": -0.5}, duration=0.5))
+    # the laid lattice is at rest already (accelerations ~1e-13 m/s^2): no damped step
+    assert ds.attrs["settle_steps"] == 0 and ds.attrs["settle_converged"] == 1
