@@ -137,7 +137,7 @@ def scenario(name: str, d: int = 61, spacing: float = 0.02, duration: float = 3.
     # no settling: the slide's slope (a centred difference over +-h) is not the gradient of an
     # energy, so the damped still water finds no equilibrium (measured: 0.05 m/s left after
     # 3000 steps at spacing 0.04, tews.simulation2d.settle_2d); wendland 1.3's square lattice
-    # is unstable besides (benchmarks/lattice_stability.py)
+    # is unstable besides (README, "Still water in 2D")
     num = {"spacing": spacing, "kernel": "wendland", "h_factor": 1.3, "dt": None, "cfl": 0.25,
            "gradient_correction": False, "settle": False}
     num.update(numerics)
