@@ -32,7 +32,7 @@ from tews.outputs.gauges import sample_gauges_1d
 from tews.outputs.runup import shoreline_1d
 from tews.scenario import Scenario, load_scenario
 from tews.setup import bed_table, layout_1d
-from tews.sources.landslide import add_slide_elevations, pack_slides, slide_state
+from tews.sources.landslide import add_slide_elevations, held_slides, pack_slides, slide_state
 
 if TYPE_CHECKING:  # xarray is imported when a result is built (tews.simulation's cold start)
     import xarray as xr
@@ -230,12 +230,7 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
     break or an initial wave is not an equilibrium to settle into. Records what it did.
     """
     t0 = time.perf_counter()
-    frozen = run.slides.copy()
-    if frozen.shape[0]:
-        frozen[:, 4] = 0.0  # table motion ...
-        frozen[:, 8] = run.motion_t.size - 1  # ... with one point, s = 0 (the trailing zero)
-        frozen[:, 9] = 1
-    slides, run.slides = run.slides, frozen
+    slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
     run.config[ig.C_DAMP] = damping
     g = run.config[ig.C_G]
     speed_scale = np.sqrt(g * run.state[ig.DEPTH, :run.n].max())

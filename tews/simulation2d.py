@@ -55,7 +55,7 @@ from tews.scenario import Scenario, load_scenario
 from tews.setup2d import layout_2d
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              wet_threshold)
-from tews.sources.landslide import pack_slides, slide_state
+from tews.sources.landslide import held_slides, pack_slides, slide_state
 from tews.sources.landslide2d import add_slide_fields_2d, pack_slides_y
 
 _COMPILED = {"done": False, "seconds": 0.0}
@@ -277,12 +277,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
         return {"settle_steps": 0, "settle_time_s": time.perf_counter() - t0,
                 "settle_final_speed": 0.0, "settle_converged": True}
     laid = run.state[:, :run.n].copy(), run.ids[:, :run.n].copy(), run.n
-    frozen = run.slides.copy()
-    if frozen.shape[0]:
-        frozen[:, 4] = 0.0  # table motion ...
-        frozen[:, 8] = run.motion_t.size - 1  # ... with one point, s = 0 (the trailing zero)
-        frozen[:, 9] = 1
-    slides, run.slides = run.slides, frozen
+    slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
     run.config[ig.C_DAMP] = damping
     speed_scale = math.sqrt(g * float(run.state[ig.DEPTH, :run.n].max()))
     steps = 0

@@ -61,6 +61,18 @@ def pack_slides(scenario, bed_x, bed_z):
     return slides, np.array(mt + [0.0], dtype=np.float64), np.array(ms + [0.0], dtype=np.float64)
 
 
+def held_slides(slides: np.ndarray, motion_t: np.ndarray) -> np.ndarray:
+    """A copy of the packed ``slides`` that stay at their start: each is given the one-point
+    motion table s = 0 (the trailing zero ``pack_slides`` appends). For settling still water
+    before t = 0 (tews.simulation.settle, tews.simulation2d.settle_2d)."""
+    held = slides.copy()
+    if held.shape[0]:
+        held[:, 4] = 0.0  # a table motion ...
+        held[:, 8] = motion_t.size - 1  # ... of one point, s = 0
+        held[:, 9] = 1
+    return held
+
+
 @nb.njit(cache=True)
 def slide_displacement(slides, k, motion_t, motion_s, t):
     """s(t) along the slope (m) for slide k."""
