@@ -127,6 +127,8 @@ def summarize(ds, path=None) -> dict:
         "min_depth_m": a.get("min_depth_m"),
         "effects_ran": a.get("effects_ran", ""),
     }
+    if "lattice_stable" in a:  # 2D: tews.setup2d.square_lattice_stable
+        out["lattice_stable"] = bool(a["lattice_stable"])
     if "max_runup" in ds and ds["max_runup"].ndim == 0:  # 1D: one shoreline
         out["max_runup_m"] = float(ds["max_runup"])
         out["min_runup_m"] = float(ds["min_runup"])
@@ -159,6 +161,10 @@ def format_summary(s: dict) -> str:
     if s.get("newton_failures") is not None:
         lines.append(f"  depth solve: {s['newton_failures']} Newton non-convergences, "
                      f"{s.get('h_held_count') or 0} smoothing lengths held at degenerate roots")
+    if s.get("lattice_stable") is False:
+        lines.append("  warning: this kernel and h_factor leave the square lattice of still water "
+                     "unstable in 2D (spurious currents grow in still water; docs/scenario.md, "
+                     "\"Still water on the square lattice\")")
     if "max_runup_m" in s:
         lines.append(f"  run-up max {s['max_runup_m']:.4g} m, run-down {s['min_runup_m']:.4g} m")
     for name, r in s.get("runup_m", {}).items():

@@ -21,7 +21,11 @@ from one output time to the next and lets each writer record what the scenario a
 - snapshots: ``particle_x``, ``particle_y``, ``particle_depth``, ``particle_eta``,
   ``particle_u``, ``particle_v`` (snapshot_time, particle), NaN-padded.
 
-Attributes are the 1D ones (``dim`` = 2), with mass/energy/momentum diagnostics.
+Attributes are the 1D ones (``dim`` = 2), with mass/energy/momentum diagnostics, and
+``lattice_stable`` (1 or 0): whether the scenario's kernel and h_factor are in a window where
+still water on the square lattice stays still (tews.setup2d.square_lattice_stable). Outside one
+the run goes ahead; ``simulate_2d`` and ``resume_2d`` warn (RuntimeWarning) and ``tews run``
+says so in its summary.
 
 Checkpoints and restart are the 1D ones (tews.checkpoint): ``simulate_2d(...,
 checkpoint_every=S, checkpoint_dir=DIR)``, a checkpoint of the last good state when a run goes
@@ -29,7 +33,8 @@ unstable, and ``resume_2d(path)`` (``tews run --resume``), bitwise equal to the 
 run; what the loop carries from stop to stop is listed at "checkpoints" below.
 Still water is not settled in 2D (``numerics.settle`` is ignored): the lattice of
 tews.setup2d is normalised so that uniform water is at rest; over uneven beds the spurious
-start-up motion is what the run-up tests measure.
+start-up motion is what the run-up tests measure. At rest only where the lattice is stable:
+elsewhere round-off grows in still water (tews.setup2d, "Still water on the square lattice").
 """
 from __future__ import annotations
 
@@ -52,7 +57,7 @@ from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs.sample2d import sample_points_2d
 from tews.scenario import Scenario, load_scenario
-from tews.setup2d import layout_2d
+from tews.setup2d import SQUARE_LATTICE_STABLE, layout_2d, square_lattice_stable
 from tews.simulation import RHO, _output_times, wet_threshold
 from tews.sources.landslide import pack_slides, slide_state
 from tews.sources.landslide2d import add_slide_fields_2d, pack_slides_y
@@ -486,9 +491,34 @@ def simulate_2d(scenario: Scenario | dict | str, progress=None,
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    warn_lattice(scenario)
     compile_s = _compile_once()
     return _run(scenario, progress, compile_seconds=compile_s,
                 checkpoint_every=checkpoint_every, checkpoint_dir=checkpoint_dir)
+
+
+def lattice_message(scenario: Scenario) -> str | None:
+    """What to tell the user when the scenario's (kernel, h_factor) leaves the square lattice of
+    still water unstable (None when it is stable)."""
+    num = scenario.numerics
+    if square_lattice_stable(num.kernel, num.h_factor):
+        return None
+    windows = ", ".join(f"{a:g}-{b:g}" for a, b in SQUARE_LATTICE_STABLE[num.kernel])
+    return (f"kernel {num.kernel} with h_factor {num.h_factor:g}: the square lattice of still "
+            f"water is linearly unstable in 2D (round-off in still water grows exponentially "
+            f"into spurious currents of 0.06-0.2 m/s); stable "
+            f"h_factor windows for {num.kernel}: {windows} (docs/scenario.md, \"Still water on "
+            f"the square lattice\"); the result records lattice_stable = 0")
+
+
+def warn_lattice(scenario: Scenario) -> None:
+    """A RuntimeWarning when ``lattice_message`` has something to say (pointed at the caller of
+    tews.simulation.simulate / resume, the usual way in)."""
+    import warnings
+
+    msg = lattice_message(scenario)
+    if msg is not None:
+        warnings.warn(msg, RuntimeWarning, stacklevel=4)
 
 
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
@@ -573,6 +603,9 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "effects": json.dumps({k: v for k, v in scenario.effects.items()}, sort_keys=True),
         "effects_ran": ",".join(k for k, v in scenario.effects.items() if v),
         "kernel": scenario.numerics.kernel,
+        "h_factor": float(scenario.numerics.h_factor),
+        "lattice_stable": int(square_lattice_stable(scenario.numerics.kernel,
+                                                    scenario.numerics.h_factor)),
         "mass_initial_kg": float(mass0),
         "mass_final_kg": float(mass1),
         "mass_outflow_kg": RHO * out_volume,
@@ -760,6 +793,7 @@ def resume_2d(checkpoint, progress=None, checkpoint_every: float | None = None,
     scenario = load_scenario(meta["scenario"])
     if scenario.content_hash() != meta["scenario_hash"]:
         raise ck.CheckpointError(f"{checkpoint}: the scenario does not match its hash")
+    warn_lattice(scenario)
     compile_s = _compile_once()
     return _run(scenario, progress, compile_seconds=compile_s, checkpoint_every=checkpoint_every,
                 checkpoint_dir=checkpoint_dir, resume_from=(str(checkpoint), arrays, meta))
