@@ -27,20 +27,21 @@ Three measures per (kernel, h_factor):
   rate fitted on 3e-9 < vmax < 1e-4, vmax = largest particle speed every 0.1 s; "stable" when
   vmax never exceeds 3x the seed. On the 0.1 grid and at
   each theory window edge (the last stable and first unstable h_factor). A few are rerun
-  without viscosity: they must give the theory's rate (they do, to about 1 %).
+  without viscosity: they must give the theory's rate (they do, to 0.2 %).
 - **round-off** (``--roundoff``): the same run from rest with no seed, round-off (3e-14 m/s)
   the only perturbation, fitted on 3e-13 < vmax < 1e-4; "stable" when vmax stays below
   1e-11. This is what a user's still water does, but a rate below about 0.03 does not lift the
   round-off above 1e-11 within T = 443: slow instabilities read as stable here.
 
 Johnson's kernel has a second derivative that jumps at its support edge (f'' = 3/8 inside, 0
-outside). Where a lattice distance r sits exactly on the edge (h_factor = r / 2: 1.5, 2.0, 2.5,
-3.0 on the 0.1 grid) a perturbation moves half of those neighbours in and half stay out: the
-dynamics is not linear, the theory (which leaves them out) does not apply, and the solver's
-rate is lower than the theory's (0.14-0.22 against 0.19-0.38). The other kernels are C2 there.
+outside). Where a lattice distance r sits exactly on the edge (h_factor = r / 2: 1.0, 1.5, 2.0,
+2.5, 3.0 on the 0.1 grid) a perturbation moves half of those neighbours in and half stay
+out: the dynamics is not linear, the theory (which leaves them out) does not apply, and the
+solver's rate is lower than the theory's (0.09-0.22 against 0.12-0.38; 0.65 against 0.67 at
+1.0). The other kernels are C2 there.
 
 Writes ``lattice_stability.json`` (every run's series and fit, the theory's rates) and
-``lattice_stability.md``. About 5 min on 2 cores once compiled (``--roundoff``: 3 min more;
+``lattice_stability.md``. About 6 min on 2 cores once compiled (``--roundoff``: 3-4 min more;
 ``--quick``: the 0.1 grid only, no edges).
 """
 from __future__ import annotations
@@ -133,7 +134,8 @@ def dynamical_matrix(kernel: str, h_factor: float, kx, ky) -> np.ndarray:
     a_i = -(g/2) sum_j V [grad W_ij(h_i) / alpha_i + grad W_ij(h_j) / alpha_j] for positions
     x_i + xi e^(i k.x_i):
         delta d = (i / alpha) G.xi,  delta h = -(h / 2d) delta d,
-        delta alpha = i A.xi,  A = -(3 h S1 / (4 d^2 alpha) + (h / 2d)^2 S2 / alpha) G + (h / 2d) G_h,
+        delta alpha = i A.xi,
+        A = -(3 h S1 / (4 d^2 alpha) + (h / 2d)^2 S2 / alpha) G + (h / 2d) G_h,
         D = (g/2) [ (2 / alpha) K - (h / (2 d alpha^2)) G_h G^T - (1 / alpha^2) G A^T ]
     with G = V sum_y grad W(y) sin(k.y), G_h the same of d(grad W)/dh, K = V sum_y H(y)
     (1 - cos(k.y)) (H the Hessian of W), S1 = V sum_y dW/dh, S2 = V sum_y d2W/dh2 (the sums
@@ -362,7 +364,7 @@ def report(res: dict, header: str) -> str:
              "viscosity (module docstring). *seeded*: the solver (default viscosity) started "
              "with the theory's fastest basin mode at 1e-9 m/s, fitted on 3e-9 < vmax < 1e-4, "
              f"for T = t sqrt(g d) / spacing = {T_DIMLESS:.0f} (10 s, {n_part} particles); "
-             "stable: vmax never above 3x the seed. Johnson at h_factor 1.5, 2.0, 2.5, 3.0: "
+             "stable: vmax never above 3x the seed. Johnson at h_factor 1.0, 1.5, 2.0, 2.5, 3.0: "
              "a neighbour on the support edge, where its second derivative jumps; the linear "
              "theory does not apply there (module docstring)."
              + (" *round-off*: from rest, no seed, stable: vmax below 1e-11 m/s throughout "
@@ -402,7 +404,8 @@ def report(res: dict, header: str) -> str:
     other = [r for r in runs if r["depth"] == OTHER[0]]
     if other:
         lines += ["", f"Transfer: the same seeded runs at d = {OTHER[0]} m, spacing {OTHER[1]} m "
-                  f"(the same {other[0]['n_particles']} particles, {other[0]['duration_s']:.1f} s):",
+                  f"(the same {other[0]['n_particles']} particles, "
+                  f"{other[0]['duration_s']:.1f} s):",
                   "", "| kernel | h_factor | d 0.5 m, spacing 0.05 m | d 0.1 m, spacing 0.025 m | "
                   "1/s at d 0.5 | 1/s at d 0.1 |", "|---|---|---|---|---|---|"]
         for r in other:
