@@ -62,7 +62,7 @@ from tews.setup2d import SQUARE_LATTICE_STABLE, layout_2d, square_lattice_stable
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state
-from tews.sources.landslide2d import add_slide_fields_2d, pack_slides_y
+from tews.sources.landslide2d import add_slide_fields_2d, pack_slides_y, slide_nodes_2d
 
 _COMPILED = {"done": False, "seconds": 0.0}
 
@@ -79,7 +79,8 @@ class Run2D:
     flags: np.ndarray
     bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments): bed_arrays_run
     slides: np.ndarray
-    slides_y: np.ndarray
+    slides_y: np.ndarray  # per slide: y0, width and its quadrature node grid (landslide2d)
+    slide_nodes: np.ndarray  # the slides' quadrature node weights at unit peak
     motion_t: np.ndarray
     motion_s: np.ndarray
     slide_buf: np.ndarray
@@ -124,7 +125,12 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     ids = np.arange(n, dtype=np.int64).reshape(1, n)
     bed = bed_arrays_run(scenario)
     slides, mt, ms = pack_slides(scenario, bed[1], bed[2])
-    slides_y = pack_slides_y(scenario)
+    slide_buf = np.zeros((max(slides.shape[0], 1), 5))
+    slides_y, slide_nodes = pack_slides_y(scenario), np.zeros(0)
+    if slides.shape[0]:
+        slide_state(slides, mt, ms, bed[1], bed[2], 0.0, slide_buf)
+        h0 = num.h_factor * float(np.min(parts.spacing))
+        slides_y, slide_nodes = slide_nodes_2d(slides_y, slide_buf, h0)
     visc = phys.viscosity
     config = np.zeros(ig.N_CONFIG)
     config[ig.C_G] = phys.gravity
@@ -161,8 +167,8 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     cap = int(1.6 * n) + 64
     stats = np.zeros(ig.N_STATS)
     stats[ig.S_MIN_DEPTH] = np.inf
-    return Run2D(scenario, state, ids, n, config, flags, bed, slides, slides_y, mt, ms,
-                 np.zeros((max(slides.shape[0], 1), 5)), boxes, bp,
+    return Run2D(scenario, state, ids, n, config, flags, bed, slides, slides_y, slide_nodes,
+                 mt, ms, slide_buf, boxes, bp,
                  np.zeros((ig.N_EXT_F, cap)), np.zeros((ig.N_EXT_I, cap), dtype=np.int64),
                  stats, np.zeros((max(ns, 1), 2)), np.zeros((max(ns, 1), 2)), n0=n,
                  d_wet=wet_threshold(float(parts.depth0.max())),
@@ -224,7 +230,8 @@ def bed_mode(bed: tuple) -> int:
 def _args(run: Run2D):
     kind, bx, bz, gx, gy, gz, moments = run.bed
     return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, run.slides,
-            run.slides_y, run.motion_t, run.motion_s, run.slide_buf, run.boxes, run.bp)
+            run.slides_y, run.slide_nodes, run.motion_t, run.motion_s, run.slide_buf,
+            run.boxes, run.bp)
 
 
 def _fail(run: Run2D, status: int, bad: int):

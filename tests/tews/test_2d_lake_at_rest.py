@@ -116,3 +116,38 @@ def test_a_flat_bed_costs_no_bed_force_and_no_settling():
     ds, _ = s2.simulate_2d(lake({"kind": "flat", "z": -0.5}, duration=0.5))
     # the laid lattice is at rest already (accelerations ~1e-13 m/s^2): no damped step
     assert ds.attrs["settle_steps"] == 0 and ds.attrs["settle_converged"] == 1
+
+
+def test_the_smoothed_slide_force_is_the_gradient_of_its_smoothed_rise():
+    """A 2D slide acts by its kernel-smoothed rise zbar_s(x, h) (tews.sources.landslide2d): the
+    force and the h-derivative are the exact derivatives of that one function (finite
+    differences of the quadrature agree to 1e-6 relative), and the quadrature integrates the
+    slide's volume."""
+    from tews.sources.landslide2d import (add_smoothed_slides_2d, slide_nodes_2d,
+                                          smoothed_slide_rise_2d)
+
+    kid = KERNEL_IDS["wendland"]
+    # one semi-elliptical slide: x_c 1.0, half footprint 0.15, peak 0.08, y0 0, width 0.5
+    state = np.array([[1.0, 0.15, 0.08, 0.0, 0.0]])
+    sy, w = slide_nodes_2d(np.array([[0.0, 0.5]]), state, h_min=0.026)
+    vol = 0.08 * w.sum()
+    # separable: the mean of sqrt(1 - q^2) over [-1, 1] is pi / 4, in x and in y
+    exact = 0.08 * 0.3 * 0.5 * (math.pi / 4) ** 2
+    assert abs(vol - exact) < 2e-3 * exact
+    pts = np.array([[1.0, 0.0], [1.14, 0.05], [1.16, -0.2], [0.9, 0.26], [0.82, 0.0]])
+    h = 0.034
+    n = pts.shape[0]
+    ax, ay, dzdh = np.zeros(n), np.zeros(n), np.zeros(n)
+    add_smoothed_slides_2d(kid, state, sy, w, pts[:, 0].copy(), pts[:, 1].copy(),
+                           np.full(n, h), n, ax, ay, dzdh, 1.0)
+    e = 1e-6
+    for i, (x, y) in enumerate(pts):
+        def z(a, b, hh):
+            return smoothed_slide_rise_2d(kid, state, sy, w, a, b, hh)
+        gx = (z(x + e, y, h) - z(x - e, y, h)) / (2 * e)
+        gy = (z(x, y + e, h) - z(x, y - e, h)) / (2 * e)
+        gh = (z(x, y, h + e) - z(x, y, h - e)) / (2 * e)
+        scale = max(abs(gx), abs(gy), 1e-3)
+        assert abs(-ax[i] - gx) < 1e-6 * scale + 1e-9
+        assert abs(-ay[i] - gy) < 1e-6 * scale + 1e-9
+        assert abs(dzdh[i] - gh) < 1e-6 * max(abs(gh), 1e-3) + 1e-9

@@ -17,8 +17,6 @@ import numpy as np
 from tews.boundaries.walls import wall_guard
 from tews.core import integrator2d as ig
 from tews.core.friction import manning_friction_2d
-from tews.sources.landslide import slide_state
-from tews.sources.landslide2d import add_slide_fields_2d
 
 from tews.core.integrator2d import (  # the shipped 2D step's slot layout
     AX, AY, C_CFL, C_DT, C_G, C_MANNING, C_XLO, C_YHI, DEPTH, F_FRICTION, F_SLIDES,
@@ -28,8 +26,8 @@ GROW = ig.GROW
 
 @nb.njit
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
-                  stats, force):
+                  bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes,
+                  bp, t, ext_f, ext_i, stats, force):
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(state, n, config, flags,
                                                                      ext_f, ext_i, stats)
@@ -39,12 +37,9 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         return status, bad, 0
     ax = state[AX]
     ay = state[AY]
-    ig.bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  bed_moments, ext_f, ext_i, total)
-    if flags[F_SLIDES] == 1:
-        slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
-        add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
-                            -g, False)
+    ig.bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y,
+                            grid_z, bed_moments, slides, slides_y, slide_nodes, motion_t,
+                            motion_s, slide_buf, t, ext_f, ext_i, total)
     ig.pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
@@ -55,10 +50,11 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 @nb.njit
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
              bed_moments, slides,
-             slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+             slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                          grid_x, grid_y, grid_z, bed_moments, slides, slides_y, motion_t,
+                                          grid_x, grid_y, grid_z, bed_moments, slides, slides_y,
+                                          slide_nodes, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -70,7 +66,8 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 
 @nb.njit
 def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y,
-                          grid_z, bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t,
+                          grid_z, bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
+                          slide_buf, boxes, bp, t,
                           t_end, ext_f, ext_i, stats, force, impulse):
     steps = 0
     g = config[C_G]
@@ -99,6 +96,7 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
                                              grid_x, grid_y, grid_z, bed_moments, slides, slides_y,
+                                             slide_nodes,
                                              motion_t, motion_s, slide_buf, boxes, bp, t,
                                              ext_f, ext_i, stats, force)
         if status != 0:

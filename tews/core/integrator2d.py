@@ -38,7 +38,7 @@ from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
 from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
 from tews.sources.landslide import slide_state
-from tews.sources.landslide2d import add_slide_fields_2d
+from tews.sources.landslide2d import add_smoothed_slides_2d
 
 X, Y, U, V, VOL, HCONST, HMAX, DEPTH, H, ALPHA, AX, AY, RATE, HPREV = range(14)
 N_FIELDS = 14
@@ -175,7 +175,7 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
     dil = np.empty(nx * ny, dtype=np.int64)
     cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, meta[G_INVC], cell_hmax, ring, dil)
     # the pressure weights: written by bed_forces for a smoothed bed, else 1 / alpha itself
-    weights = ext_f[EPW] if flags[F_BED] == BED_SMOOTHED else ext_f[EIA]
+    weights = ext_f[EPW] if uses_pressure_weights(flags) else ext_f[EIA]
     pair_forces_2d(kind, config[C_G], config[C_VA], config[C_VE], flags[F_VISC] == 1,
                    flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
                    ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], weights, ext_f[E00],
@@ -186,46 +186,60 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
 
 @nb.njit(cache=True)
 def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, ext_f, ext_i, total):
-    """state[AX/AY] = the static bed's acceleration (the pair forces add to it).
+               bed_moments, dzdh):
+    """state[AX/AY] = the static bed's acceleration (the pair forces add to it); dzdh[i] = the
+    smoothed bed's d zbar/dh at particle i where it has one (dzdh may be of size 0 otherwise).
 
     - BED_FLAT: zero.
     - BED_SMOOTHED (a table bed, uniform in y): the bed the column sees is the bed smoothed by
       its kernel, zbar(x, h) = int int z_b(x') W(|x - x'|, h) dx' dy', which for a bed uniform
       in y is the 1D smoothing by the kernel's marginal (``bed_moments``, tews.simulation.
       kernel_moments(dim=2); exact for the piecewise-linear table, tews.core.bed.smoothed_bed).
-      From the Lagrangian's bed term sum_i m_i g zbar(x_i, h_i), h_i = h_const_i / d_i^(1/2):
-      a_i = -g d zbar/dx, and the d zbar/dh part, -g (d zbar/dh)(dh_i/dd_i) grad d_i, joins the
-      pressure term as the weight (1 + 2 beta_i) / alpha_i, beta_i = -(h_i / (2 d_i)) d zbar/dh
-      (the 1D construction, tews.core.integrator.accelerations, with D = 2). A column whose h
-      does not follow its depth (at its thin-film cap, or held: alpha = 1) gets beta = 0.
+      a_i = -g d zbar/dx; the h-derivative enters the pressure weights (``pressure_weights``).
       Why smoothed: a column's depth is a kernel average, so still water over a kink balances
-      the kernel-averaged bed, not the point slope (measured: a 2D lake over a ramp's kinks,
-      tests/tews/test_2d_lake_at_rest.py).
+      the kernel-averaged bed, not the point slope (tests/tews/test_2d_lake_at_rest.py).
     - BED_POINT (a grid bed): -g grad z_b at the particle (bilinear patch), not smoothed.
     """
     ax = state[AX]
     ay = state[AY]
     mode = flags[F_BED]
-    if mode == BED_FLAT:
-        ax[:n] = 0.0
-        ay[:n] = 0.0
-        return
     if mode == BED_POINT:
         bed_fields_2d(bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, state[X], state[Y], n,
                       ax, ax, ay, -g, False)
         return
+    if mode == BED_FLAT:
+        ax[:n] = 0.0
+        ay[:n] = 0.0
+        return
     kappa = 3.0 if flags[F_KERNEL] == 0 else 2.0
-    dzdh = np.empty(n)
     smoothed_bed(bed_x, bed_z, state[X], state[H], n, np.empty(0), ax, dzdh, bed_moments, kappa)
+    for i in range(n):
+        ax[i] *= -g
+        ay[i] = 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def uses_pressure_weights(flags):
+    """Whether the bed or a slide has an h-derivative (a smoothed table bed or any slide)."""
+    return flags[F_BED] == BED_SMOOTHED or flags[F_SLIDES] == 1
+
+
+@nb.njit(cache=True)
+def pressure_weights(state, n, dzdh, ext_f, ext_i, total):
+    """ext_f[EPW] = (1 + 2 beta_i) / alpha_i at each slot, beta_i = -(h_i / (2 d_i)) d zbar/dh.
+
+    From the Lagrangian's bed term sum_i m_i g zbar(x_i, h_i), h_i = h_const_i / d_i^(1/2): the
+    d zbar/dh part, -g (d zbar/dh)(dh_i/dd_i) grad d_i, joins the pressure term (the 1D
+    construction, tews.core.integrator.accelerations, with D = 2). A column whose h does not
+    follow its depth (at its thin-film cap, or held: alpha = 1) gets beta = 0. Images copy
+    their parent's.
+    """
     h = state[H]
     depth = state[DEPTH]
     alpha = state[ALPHA]
     hmax = state[HMAX]
     pos = ext_i[REALPOS]
     for i in range(n):
-        ax[i] *= -g
-        ay[i] = 0.0
         beta = 0.0
         if h[i] < hmax[i] and alpha[i] != 1.0:
             beta = -0.5 * h[i] / depth[i] * dzdh[i]
@@ -237,9 +251,27 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
 
 
 @nb.njit(cache=True)
+def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+                         bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
+                         slide_buf, t, ext_f, ext_i, total):
+    """Step 5's bed part: state[AX/AY] = the bed's and the slides' accelerations (their
+    kernel-smoothed rises, tews.sources.landslide2d), and the pressure weights they imply."""
+    weighted = uses_pressure_weights(flags)
+    dzdh = np.zeros(n if weighted else 0)
+    bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+               bed_moments, dzdh)
+    if flags[F_SLIDES] == 1:
+        slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
+        add_smoothed_slides_2d(flags[F_KERNEL], slide_buf, slides_y, slide_nodes, state[X],
+                               state[Y], state[H], n, state[AX], state[AY], dzdh, g)
+    if weighted:
+        pressure_weights(state, n, dzdh, ext_f, ext_i, total)
+
+
+@nb.njit(cache=True)
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t,
-                  ext_f, ext_i, stats, force):
+                  bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf,
+                  boxes, bp, t, ext_f, ext_i, stats, force):
     """Depth solve and accelerations at the current positions: (status, particle, need)."""
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
@@ -250,12 +282,9 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
         return status, bad, 0
     ax = state[AX]
     ay = state[AY]
-    bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z, bed_moments,
-               ext_f, ext_i, total)
-    if flags[F_SLIDES] == 1:
-        slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
-        add_slide_fields_2d(slide_buf, slides_y, state[X], state[Y], state[H], n, ax, ax, ay,
-                            -g, False)
+    bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+                         bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
+                         slide_buf, t, ext_f, ext_i, total)
     pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
@@ -268,13 +297,14 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 
 @nb.njit(cache=True)
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-             bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f,
+             bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes, bp,
+             t, ext_f,
              ext_i, stats, force):
     """``accelerations``, growing the extended arrays as needed: (status, bad, ext_f, ext_i)."""
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
                                           grid_x, grid_y, grid_z, bed_moments, slides,
-                                          slides_y, motion_t,
+                                          slides_y, slide_nodes, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -390,7 +420,8 @@ def damp_velocities(state, n, damping):
 
 @nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, slides, slides_y, motion_t, motion_s, slide_buf, boxes, bp, t, t_end, ext_f,
+               bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes,
+               bp, t, t_end, ext_f,
                ext_i, stats, force, impulse):
     """Step from t to t_end (the last step lands on t_end); state[AX/AY] must hold a(t).
 
@@ -428,7 +459,8 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
                                              grid_x, grid_y, grid_z, bed_moments, slides,
-                                             slides_y, motion_t, motion_s, slide_buf, boxes,
+                                             slides_y, slide_nodes, motion_t, motion_s,
+                                             slide_buf, boxes,
                                              bp, t, ext_f, ext_i, stats, force)
         if status != 0:
             return t, n, steps, status, bad, ext_f, ext_i

@@ -6,9 +6,22 @@ bed rise is the 1D profile times the cross-slope factor of contract.md,
 
     zeta(x, y, t) = zeta_1D(x, t) sqrt(1 - (2 (y - y0) / width)^2),   |y - y0| < width / 2,
 
-and the slope seen by a particle is the centred difference of zeta over +-h_i in x and in y
-(the shape has vertical tangents at its rim, see tews.sources.landslide). ``slides_y`` holds
-(y0, width) per slide. The Tinti transfer factor uses the still depth along x at the slide's
+and the slide acts on the water as the bed does (tews.core.integrator2d.bed_forces): through
+its kernel-smoothed rise
+
+    zbar_s(x, h, t) = int int zeta(x', t) W(|x - x'|, h) dx'
+                    ~ sum_q w_q(t) W(|x - x_q(t)|, h),
+
+the quadrature on a fixed grid of nodes x_q in the slide's own frame (``slide_nodes_2d``; about
+NODES_PER_H nodes per smoothing length, w_q = zeta(x_q) times the node's area), moving with the
+slide. The force is the exact gradient of this smooth function of (x, h), -g grad zbar_s, and
+its h-derivative joins the pressure weights: the still slide is then part of an energy, and
+still water over it has an equilibrium to settle into. (The former centred difference of zeta
+over +-h_i was not the gradient of anything: measured on enet-grilli at 0.04 m, a slide that
+never moves drove 0.2-0.3 m/s over its rim within 2 s, and settling found no rest.) The point
+rise (``slide_elevation_2d``) is what the outputs' surface uses. ``slides_y`` holds
+(y0, width) per slide, and after ``slide_nodes_2d`` the node grid (n_x, n_y, dx, dy, first
+node). The Tinti transfer factor uses the still depth along x at the slide's
 middle, so a 2D slide runs on a table bed (flat, slope or points), which scenario validation
 requires.
 """
@@ -18,6 +31,8 @@ import math
 
 import numba as nb
 import numpy as np
+
+from tews.core.kernels import kernel
 
 
 def pack_slides_y(scenario) -> np.ndarray:
@@ -67,3 +82,114 @@ def add_slide_fields_2d(state, slides_y, x, y, h, n, z_out, gx_out, gy_out, fact
                                    - _zeta2(xi - hi, yi, x_c, half, peak, y0, halfw, sh, per)) / (2 * hi)
             gy_out[i] += factor * (_zeta2(xi, yi + hi, x_c, half, peak, y0, halfw, sh, per)
                                    - _zeta2(xi, yi - hi, x_c, half, peak, y0, halfw, sh, per)) / (2 * hi)
+
+
+# quadrature nodes of a slide per (smallest) smoothing length along each axis
+NODES_PER_H = 4.0
+# slides_y columns: y0, width, then the node grid of slide_nodes_2d
+SY_Y0, SY_WIDTH, SY_NX, SY_NY, SY_DX, SY_DY, SY_FIRST = range(7)
+
+
+def slide_nodes_2d(slides_y: np.ndarray, state: np.ndarray, h_min: float):
+    """(slides_y widened to 7 columns, unit node weights): the quadrature of each slide's rise.
+
+    Nodes at the cell centres of a regular grid over the footprint in the slide's frame (x from
+    x_c - half, y from y0 - width / 2), about h_min / NODES_PER_H apart; the weight of a node
+    is the rise there at unit peak times the cell's area (the peak of the time, with its Tinti
+    factor, multiplies them in the step). ``state`` from slide_state at any time (half, shape
+    and period do not change).
+    """
+    rows, weights = [], []
+    first = 0
+    for k in range(slides_y.shape[0]):
+        half, shape, period = state[k, 1], state[k, 3], state[k, 4]
+        y0, halfw = slides_y[k, 0], 0.5 * slides_y[k, 1]
+        nx = max(int(math.ceil(2.0 * half * NODES_PER_H / h_min)), 2)
+        ny = max(int(math.ceil(2.0 * halfw * NODES_PER_H / h_min)), 2)
+        dx = 2.0 * half / nx
+        dy = 2.0 * halfw / ny
+        xs = -half + (np.arange(nx) + 0.5) * dx
+        ys = y0 - halfw + (np.arange(ny) + 0.5) * dy
+        w = np.array([[_zeta2(a, b, 0.0, half, 1.0, y0, halfw, shape, period) for a in xs]
+                      for b in ys]) * dx * dy
+        rows.append([y0, 2.0 * halfw, nx, ny, dx, dy, first])
+        weights.append(w.ravel())
+        first += nx * ny
+    wide = np.array(rows, dtype=np.float64).reshape(-1, 7)
+    return wide, (np.concatenate(weights) if weights else np.zeros(0))
+
+
+@nb.njit(cache=True, parallel=True)
+def add_smoothed_slides_2d(kind, state, slides_y, node_w, x, y, h, n, ax, ay, dzdh, gravity):
+    """ax, ay += -g grad zbar_s; dzdh += d zbar_s / dh, at each particle's own h (module doc).
+
+    Only particles whose support reaches a slide's footprint visit its nodes, and only the
+    nodes within their support.
+    """
+    kappa = 3.0 if kind == 0 else 2.0
+    ns = state.shape[0]
+    for i in nb.prange(n):
+        xi = x[i]
+        yi = y[i]
+        hi = h[i]
+        reach = kappa * hi
+        gx = 0.0
+        gy = 0.0
+        gh = 0.0
+        for k in range(ns):
+            x_c, half, peak = state[k, 0], state[k, 1], state[k, 2]
+            y0, halfw = slides_y[k, SY_Y0], 0.5 * slides_y[k, SY_WIDTH]
+            if abs(xi - x_c) >= half + reach or abs(yi - y0) >= halfw + reach:
+                continue
+            nx = int(slides_y[k, SY_NX])
+            ny = int(slides_y[k, SY_NY])
+            dx = slides_y[k, SY_DX]
+            dy = slides_y[k, SY_DY]
+            first = int(slides_y[k, SY_FIRST])
+            x_lo = x_c - half
+            y_lo = y0 - halfw
+            a0 = max(int(math.floor((xi - reach - x_lo) / dx - 0.5)), 0)
+            a1 = min(int(math.ceil((xi + reach - x_lo) / dx - 0.5)), nx - 1)
+            b0 = max(int(math.floor((yi - reach - y_lo) / dy - 0.5)), 0)
+            b1 = min(int(math.ceil((yi + reach - y_lo) / dy - 0.5)), ny - 1)
+            for b in range(b0, b1 + 1):
+                ry = yi - (y_lo + (b + 0.5) * dy)
+                row = first + b * nx
+                for a in range(a0, a1 + 1):
+                    wq = node_w[row + a]
+                    if wq == 0.0:
+                        continue
+                    rx = xi - (x_lo + (a + 0.5) * dx)
+                    r2 = rx * rx + ry * ry
+                    if r2 >= reach * reach:
+                        continue
+                    r = math.sqrt(r2)
+                    _, dw, dwh = kernel(kind, 2, r, hi)
+                    wq *= peak
+                    gh += wq * dwh
+                    if r > 0.0:
+                        gx += wq * dw * rx / r
+                        gy += wq * dw * ry / r
+        ax[i] -= gravity * gx
+        ay[i] -= gravity * gy
+        dzdh[i] += gh
+
+
+@nb.njit(cache=True)
+def smoothed_slide_rise_2d(kind, state, slides_y, node_w, x, y, h):
+    """zbar_s at one point for smoothing length h (tests: the quadrature's own value)."""
+    kappa = 3.0 if kind == 0 else 2.0
+    z = 0.0
+    for k in range(state.shape[0]):
+        x_lo = state[k, 0] - state[k, 1]
+        y_lo = slides_y[k, SY_Y0] - 0.5 * slides_y[k, SY_WIDTH]
+        nx = int(slides_y[k, SY_NX])
+        for b in range(int(slides_y[k, SY_NY])):
+            for a in range(nx):
+                rx = x - (x_lo + (a + 0.5) * slides_y[k, SY_DX])
+                ry = y - (y_lo + (b + 0.5) * slides_y[k, SY_DY])
+                r = math.sqrt(rx * rx + ry * ry)
+                if r < kappa * h:
+                    w, _, _ = kernel(kind, 2, r, h)
+                    z += state[k, 2] * node_w[int(slides_y[k, SY_FIRST]) + b * nx + a] * w
+    return z
