@@ -134,10 +134,11 @@ def scenario(name: str, d: int = 61, spacing: float = 0.02, duration: float = 3.
         raise ValueError(f"d = {d!r} mm: the experiments are d = {', '.join(map(str, SUBMERGENCES))}")
     a0, ut = kinematics(d)
     length, width = matched_footprint()
-    # no settling: the slide's slope (a centred difference over +-h) is not the gradient of an
-    # energy, so the damped still water finds no equilibrium (measured: 0.05 m/s left after
-    # 3000 steps at spacing 0.04, tews.simulation2d.settle_2d); wendland 1.3's square lattice
-    # is unstable besides (README, "Still water in 2D")
+    # no settling: the damped still water over the slide finds no equilibrium (measured at
+    # spacing 0.04: 0.05 m/s left after 3000 steps with the former centred-difference slide
+    # force, 0.017 m/s with the smoothed slide, quintic 1.3 or 1.25; the cause over the slide
+    # is not found), and wendland 1.3's square lattice is unstable besides (README, "Still
+    # water in 2D"); a run would pay 3000 steps and start from the laid state anyway
     num = {"spacing": spacing, "kernel": "wendland", "h_factor": 1.3, "dt": None, "cfl": 0.25,
            "gradient_correction": False, "settle": False}
     num.update(numerics)
