@@ -1,7 +1,8 @@
 """`tews bench speed2d`: the speed figures of the 2D solver (issue 3, "Speed").
 
 - ``dam-break-structure`` at the paper's resolution (spacing 0.01 m: 2,673 particles and 848
-  boundary particles) for 1.5 s of flow: loop wall once compiled, median of DAMBREAK_RUNS;
+  boundary particles) for 1.5 s of flow: loop wall once compiled, median of DAMBREAK_RUNS; and
+  the same at CFL LONG_STEP_CFL with what it costs in force RMS;
 - throughput (particle-steps per second of the loop) at 10k, 100k and 1M particles, on 1 and
   on 2 threads (the speed-up): a flat-bed wet dam break (1.0 m / 0.5 m deep) in a walled 2:1
   box, the spacing chosen for the count, a fixed step, a few steps, no outputs; median of 3;
@@ -24,6 +25,11 @@ from pathlib import Path
 COUNTS = (10_000, 100_000, 1_000_000)
 STEPS = {10_000: 100, 100_000: 20, 1_000_000: 6}
 DAMBREAK_RUNS = 3
+# the dam break's longer step: at the paper's spacing its force RMS does not depend on the
+# CFL number between 0.125 and 0.4 beyond a scatter of 19.2-22.3 % (measured 2026-12-17:
+# 21.1 / 20.2 / 21.6 / 22.3 / 19.2 / 21.3 % at 0.125 / 0.2 / 0.25 / 0.3 / 0.35 / 0.4), while at
+# 0.02 m it grows 23.3 -> 28.6 % from 0.25 to 0.4, so the case keeps 0.25 for every spacing
+LONG_STEP_CFL = 0.4
 
 
 def throughput_scenario_2d(particles: int, steps: int) -> dict:
@@ -103,15 +109,30 @@ def throughput(counts=COUNTS, log=print) -> list[dict]:
     return rows
 
 
-def dam_break(runs: int = DAMBREAK_RUNS) -> dict:
+def dam_break(runs: int = DAMBREAK_RUNS, cfl: float | None = None) -> dict:
+    """The dam break's loop wall for 1.5 s of flow (median of ``runs``), at the case's CFL
+    number or at ``cfl``; with ``cfl``, also its force RMS over 0-2 s (tews validate's
+    headline measure, one 2 s run) and that of the case's own CFL, so the row says what the
+    longer step costs in accuracy."""
+    import warnings
+
     from tews.cases import get_case
     from tews.simulation2d import simulate_2d
 
+    extra = {} if cfl is None else {"cfl": cfl}
     walls, ds = [], None
-    for _ in range(runs):
-        ds, _ = simulate_2d(get_case("dam-break-structure", duration=1.5))
-        walls.append(float(ds.attrs["wall_time_s"]))
-    return {"wall_s": statistics.median(walls), "walls": walls,
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the case's lattice note
+        for _ in range(runs):
+            ds, _ = simulate_2d(get_case("dam-break-structure", duration=1.5, **extra))
+            walls.append(float(ds.attrs["wall_time_s"]))
+        accuracy = {}
+        if cfl is not None:
+            from tews.validation.cases2d import check_dam_break_structure
+
+            accuracy = {"force_rms_pct": check_dam_break_structure(cfl=cfl)[0]["error"],
+                        "force_rms_pct_case": check_dam_break_structure()[0]["error"]}
+    return {"wall_s": statistics.median(walls), "walls": walls, "cfl": cfl, **accuracy,
             "n_particles": int(ds.attrs["n_particles"]), "n_steps": int(ds.attrs["n_steps"]),
             "n_boundary_particles": int(ds.attrs["n_boundary_particles"]),
             "newton_mean_iterations": float(ds.attrs["newton_mean_iterations"])}
@@ -134,6 +155,10 @@ def measure_speed_2d(quick: bool = False, log=None) -> dict:
     d = res["dam_break"]
     log(f"  dam-break-structure: {d['wall_s']:.2f} s ({d['n_particles']} particles, "
         f"{d['n_steps']} steps)")
+    res["dam_break_long_step"] = dam_break(1 if quick else DAMBREAK_RUNS, cfl=LONG_STEP_CFL)
+    d = res["dam_break_long_step"]
+    log(f"  dam-break-structure at CFL {LONG_STEP_CFL}: {d['wall_s']:.2f} s ({d['n_steps']} "
+        f"steps), force RMS {d['force_rms_pct']:.1f} % (case's CFL {d['force_rms_pct_case']:.1f} %)")
     res["throughput"] = throughput(COUNTS[:2] if quick else COUNTS, log=log)
     res["compile"] = compile_time()
     log(f"  2D compile (fresh cache): {res['compile']['compile_s']:.1f} s")
@@ -154,6 +179,12 @@ def markdown(res: dict) -> str:
              f"{d['newton_mean_iterations']:.2f} Newton iterations per depth solve), 1.5 s of "
              f"flow, loop wall once compiled, median of {len(d['walls'])} (fastest) | "
              f"{d['wall_s']:.2f} s ({min(d['walls']):.2f} s) | < 1 s |"]
+    if "dam_break_long_step" in res:
+        e = res["dam_break_long_step"]
+        lines.append(
+            f"| the same at CFL {e['cfl']:g} ({e['n_steps']} steps): force RMS over 0-2 s "
+            f"{e['force_rms_pct']:.1f} % against {e['force_rms_pct_case']:.1f} % at the case's "
+            f"CFL | {e['wall_s']:.2f} s ({min(e['walls']):.2f} s) | < 1 s |")
     base = None
     for t in res["throughput"]:
         per = 1.0 / t[f"rate_{nt}"]
