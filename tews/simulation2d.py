@@ -262,6 +262,16 @@ def advance(run: Run2D, t_end: float) -> None:
         _fail(run, status, bad)
 
 
+# settled: largest speed below SETTLED_SPEED sqrt(g d_max); a settle that stops short of it
+# (step cap, or stalled for STALL_CHUNKS chunks) keeps its state if below KEEP_SPEED, else the
+# laid state is restored (measured, spacing 0.04 m: enet-grilli without its slide stops at
+# 3.4e-6 m/s = 9e-7 sqrt(g d_max) after 3000 steps, kept; with its still slide it stalls at
+# 0.017 m/s, restored)
+SETTLED_SPEED = 1e-7
+KEEP_SPEED = 1e-4
+STALL_CHUNKS = 10
+
+
 def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
               damping: float = 0.05) -> dict:
     """Settle still water into the discrete equilibrium before t = 0 (the 1D settle,
@@ -274,8 +284,10 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     m/s^2 on the flanks of a 0.2 m Gaussian ridge at spacing 0.05 m, 1 % of the bed force).
     Damped steps (v <- (1 - damping) v after each) with slides held at their start remove it;
     then t, the step count, the statistics and the velocities are reset. Converged when the
-    largest speed is below 1e-7 sqrt(g d_max); after ``max_steps`` without, the laid state is
-    restored and the result says ``settle_converged = 0``. Only for still water
+    largest speed is below SETTLED_SPEED sqrt(g d_max); it also stops after ``max_steps`` or
+    when stalled (STALL_CHUNKS chunks without halving the best speed), keeping its state if
+    the speed is below KEEP_SPEED sqrt(g d_max), else restoring the laid state; the result
+    says ``settle_converged`` (0 or 1) and ``settle_final_speed_m_s``. Only for still water
     (tews.simulation.is_still_water) with ``numerics.settle``.
 
     Not converging (measured): a square lattice that is unstable for the scenario's kernel
@@ -297,21 +309,27 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     dt_probe = run.config[ig.C_DT] if run.config[ig.C_DT] > 0 else ig.cfl_step_2d(
         run.state, run.n, g, run.config[ig.C_CFL])
     speed = float("inf")
+    history = []  # the largest speed after each chunk
     try:
         while steps < max_steps:
             advance(run, run.t + chunk * dt_probe)
             steps = run.steps
             speed = float(np.hypot(run.state[ig.U, :run.n], run.state[ig.V, :run.n]).max())
-            if speed < 1e-7 * speed_scale:
+            history.append(speed)
+            if speed < SETTLED_SPEED * speed_scale:
+                break
+            # stalled: the last STALL_CHUNKS chunks did not halve the best speed before them
+            if (len(history) > STALL_CHUNKS
+                    and min(history[-STALL_CHUNKS:]) > 0.5 * min(history[:-STALL_CHUNKS])):
                 break
     finally:
         run.slides = slides
         run.config[ig.C_DAMP] = 0.0
-    converged = speed < 1e-7 * speed_scale
-    if not converged:
-        # no equilibrium found (an unstable lattice, a force that is no gradient): the laid
-        # state is the better start (measured on enet-grilli: the unfinished settle's state
-        # doubled the g1 error), so go back to it and say so
+    converged = speed < SETTLED_SPEED * speed_scale
+    if speed >= KEEP_SPEED * speed_scale:
+        # no equilibrium near (an unstable lattice, a still slide): the laid state is the
+        # better start (measured on enet-grilli with the former slide force: the unfinished
+        # settle's state doubled the g1 error), so go back to it and say so
         state, ids, n = laid
         run.n = n
         run.state[:, :n] = state
@@ -754,6 +772,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "settle_steps": int(settled["settle_steps"]),
         "settle_time_s": float(settled["settle_time_s"]),
         "settle_converged": int(settled.get("settle_converged", True)),
+        "settle_final_speed_m_s": float(settled.get("settle_final_speed", 0.0)),
         "wall_reflections": int(stats[ig.S_REFLECT]),
         "newton_failures": int(stats[ig.S_NEWTON_FAIL]),
         "h_held_count": int(stats[ig.S_H_HELD]),
