@@ -372,6 +372,45 @@ CASES.append(HardCase(
                 "at one output time with 160 wall reflections, spacing 0.03 m)"))
 
 
+def _lake_2d(kernel: str = "quintic", h_factor: float = 1.3, flat: bool = False) -> Callable[[], dict]:
+    """2D still water for 20 s in a walled 4 x 1 m basin (spacing 0.05 m): over a bed with a
+    0.2 m Gaussian ridge and a ramp with two slope kinks, or over a flat bed."""
+    def build():
+        xs = [0.0, 0.5] + [0.6 + 0.01 * k for k in range(81)] + [1.8, 2.6, 4.0]
+        zs = ([-0.5, -0.5]
+              + [round(-0.5 + 0.2 * math.exp(-((0.6 + 0.01 * k - 1.0) / 0.15) ** 2), 12)
+                 for k in range(81)] + [-0.5, -0.3, -0.3])
+        bed = {"kind": "flat", "z": -0.5} if flat else {"kind": "points", "x": xs, "z": zs}
+        return {"name": "lake-at-rest-2d" + ("-flat" if flat else ""), "dim": 2,
+                "domain": {"x": [0.0, 4.0], "y": [0.0, 1.0]}, "bed": bed,
+                "water": {"level": 0.0},
+                "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
+                "numerics": {"spacing": 0.05, "kernel": kernel, "h_factor": h_factor,
+                             "cfl": 0.25},
+                "duration": 20.0,
+                "outputs": {"gauges": [{"name": "G1", "x": 1.0, "y": 0.5},
+                                       {"name": "G2", "x": 2.2, "y": 0.5}], "gauge_dt": 1.0}}
+    return build
+
+
+def _lake_2d_extra(ds, run):
+    eta = ds["eta"].values
+    return {"surface_change_m": float(np.nanmax(np.abs(eta - eta[:, :1]))),
+            "settle_converged": int(ds.attrs.get("settle_converged", 1))}
+
+
+CASES.append(HardCase(
+    "lake-at-rest-2d", "2D: still water over a ridge and a kinked ramp (table bed), 20 s, "
+    "spacing 0.05 m, quintic 1.3", _lake_2d(), Bounds(energy_growth=1e-6, max_speed_m_s=1e-5),
+    speed_note="1e-5 m/s (spurious currents), after the settle", extra=_lake_2d_extra))
+CASES.append(HardCase(
+    "lattice-unstable-2d", "2D: still water on a flat bed, wendland 1.3 (a square lattice "
+    "outside the stable windows), 20 s", _lake_2d("wendland", 1.3, flat=True),
+    Bounds(energy_growth=1e-3, max_speed_m_s=None),
+    speed_note="reported: round-off grows into currents (README, \"Still water in 2D\")",
+    extra=_lake_2d_extra))
+
+
 def case(name: str) -> HardCase:
     for c in CASES:
         if c.name == name:
