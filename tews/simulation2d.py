@@ -62,7 +62,7 @@ from tews.setup2d import SQUARE_LATTICE_STABLE, layout_2d, square_lattice_stable
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state
-from tews.sources.landslide2d import add_slide_fields_2d, pack_slides_y, slide_nodes_2d
+from tews.sources.landslide2d import add_slide_rises_2d, pack_slides_y, slide_nodes_2d
 
 _COMPILED = {"done": False, "seconds": 0.0}
 
@@ -291,9 +291,9 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     (tews.simulation.is_still_water) with ``numerics.settle``.
 
     Not converging (measured): a square lattice that is unstable for the scenario's kernel
-    and h_factor (wendland 1.3: it drifts toward another arrangement), and a 2D slide, whose
-    slope is a centred difference over +-h_i (tews.sources.landslide2d), not the gradient of
-    an energy: 0.05 m/s left after 3000 steps on enet-grilli.
+    and h_factor (wendland 1.3: it drifts toward another arrangement), and still water over
+    a 2D slide (enet-grilli at 0.04 m, quintic 1.3: stalled at 0.017 m/s, at its lateral rim;
+    tews.sources.landslide2d).
     """
     t0 = time.perf_counter()
     g = float(run.config[ig.C_G])
@@ -361,9 +361,7 @@ def bed_at_points(run: Run2D, x, y) -> np.ndarray:
     bed_fields_2d(kind, bx, bz, gx, gy, gz, x, y, x.size, z, dummy_x, dummy_y, 0.0, True)
     if run.slides.shape[0]:
         _update_slide_buf(run)
-        h = np.full(x.size, 1e-3)
-        add_slide_fields_2d(run.slide_buf, run.slides_y, x, y, h, x.size, z, dummy_x, dummy_y,
-                            0.0, True)
+        add_slide_rises_2d(run.slide_buf, run.slides_y, x, y, x.size, z)
     return z
 
 

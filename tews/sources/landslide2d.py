@@ -16,9 +16,11 @@ the quadrature on a fixed grid of nodes x_q in the slide's own frame (``slide_no
 NODES_PER_H nodes per smoothing length, w_q = zeta(x_q) times the node's area), moving with the
 slide. The force is the exact gradient of this smooth function of (x, h), -g grad zbar_s, and
 its h-derivative joins the pressure weights: the still slide is then part of an energy, and
-still water over it has an equilibrium to settle into. (The former centred difference of zeta
-over +-h_i was not the gradient of anything: measured on enet-grilli at 0.04 m, a slide that
-never moves drove 0.2-0.3 m/s over its rim within 2 s, and settling found no rest.) The point
+still water over it has an energy to settle into. (The former centred difference of zeta over
++-h_i was not the gradient of anything. Measured on enet-grilli at 0.04 m with a slide that
+never moves, within 2 s: 0.24-0.33 m/s over its rim before, 0.03-0.09 m/s now. Settling
+still stalls over the slide's lateral rim, at 3e-4 m/s with damping 0.3. Neither the pressure
+weights' beta nor the Newton tolerance causes it; not understood.) The point
 rise (``slide_elevation_2d``) is what the outputs' surface uses. ``slides_y`` holds
 (y0, width) per slide, and after ``slide_nodes_2d`` the node grid (n_x, n_y, dx, dy, first
 node). The Tinti transfer factor uses the still depth along x at the slide's
@@ -63,26 +65,14 @@ def slide_elevation_2d(state, slides_y, x, y):
 
 
 @nb.njit(cache=True, parallel=True)
-def add_slide_fields_2d(state, slides_y, x, y, h, n, z_out, gx_out, gy_out, factor, want_z):
-    """gx_out, gy_out += factor * grad zeta (centred over +-h_i); z_out += zeta if want_z."""
+def add_slide_rises_2d(state, slides_y, x, y, n, z_out):
+    """z_out[i] += the point rise zeta of every slide at (x[i], y[i]) (the outputs' surface)."""
     ns = state.shape[0]
     for i in nb.prange(n):
-        xi = x[i]
-        yi = y[i]
-        hi = h[i]
         for k in range(ns):
-            x_c, half, peak = state[k, 0], state[k, 1], state[k, 2]
-            y0, halfw = slides_y[k, 0], 0.5 * slides_y[k, 1]
-            sh, per = state[k, 3], state[k, 4]
-            if abs(xi - x_c) >= half + hi or abs(yi - y0) >= halfw + hi:
-                continue
-            if want_z:
-                z_out[i] += _zeta2(xi, yi, x_c, half, peak, y0, halfw, sh, per)
-            gx_out[i] += factor * (_zeta2(xi + hi, yi, x_c, half, peak, y0, halfw, sh, per)
-                                   - _zeta2(xi - hi, yi, x_c, half, peak, y0, halfw, sh, per)) / (2 * hi)
-            gy_out[i] += factor * (_zeta2(xi, yi + hi, x_c, half, peak, y0, halfw, sh, per)
-                                   - _zeta2(xi, yi - hi, x_c, half, peak, y0, halfw, sh, per)) / (2 * hi)
-
+            z_out[i] += _zeta2(x[i], y[i], state[k, 0], state[k, 1], state[k, 2],
+                               slides_y[k, SY_Y0], 0.5 * slides_y[k, SY_WIDTH], state[k, 3],
+                               state[k, 4])
 
 # quadrature nodes of a slide per (smallest) smoothing length along each axis
 NODES_PER_H = 4.0
