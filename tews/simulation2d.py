@@ -54,6 +54,7 @@ import tews
 from tews.boundaries.structures import pack_structures
 from tews.core import integrator2d as ig
 from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
+from tews.core.gridbed2d import no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs.sample2d import sample_points_2d
@@ -77,7 +78,8 @@ class Run2D:
     n: int
     config: np.ndarray
     flags: np.ndarray
-    bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments): bed_arrays_run
+    bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments, levels, coef):
+    # bed_arrays_run
     slides: np.ndarray
     slides_y: np.ndarray  # per slide: y0, width and its quadrature node grid (landslide2d)
     slide_nodes: np.ndarray  # the slides' quadrature node weights at unit peak
@@ -123,7 +125,8 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     state[ig.H] = np.minimum(parts.h_const / np.sqrt(parts.depth0), parts.h_max)
     state[ig.ALPHA] = 1.0
     ids = np.arange(n, dtype=np.int64).reshape(1, n)
-    bed = bed_arrays_run(scenario)
+    bed = bed_arrays_run(scenario, num.h_factor * float(np.min(parts.spacing)),
+                         float(np.max(parts.h_max)))
     slides, mt, ms = pack_slides(scenario, bed[1], bed[2])
     slide_buf = np.zeros((max(slides.shape[0], 1), 5))
     slides_y, slide_nodes = pack_slides_y(scenario), np.zeros(0)
@@ -175,15 +178,33 @@ def build_run_2d(scenario: Scenario) -> Run2D:
                  extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0])})
 
 
-def bed_arrays_run(scenario: Scenario) -> tuple:
-    """tews.core.bed2d.bed_arrays_2d plus the marginal kernel's moment tables that smooth a
-    table bed (tews.core.integrator2d.bed_forces); a table bed is mirrored across the x walls
-    (``mirrored_table``)."""
+def bed_arrays_run(scenario: Scenario, h0: float | None = None,
+                   h_top: float | None = None) -> tuple:
+    """(kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments, levels, coef): tews.core.bed2d.
+    bed_arrays_2d, the marginal kernel's moment tables that smooth a table bed (tews.core.
+    integrator2d.bed_forces; a table bed is mirrored across the x walls, ``mirrored_table``),
+    and for an uneven grid bed the tables of its kernel-smoothed bed (tews.core.gridbed2d.
+    smoothed_grid_tables, mirrored across every wall), made for smoothing lengths from h0 / 2
+    (h0 = h_factor times the finest particle spacing) to beyond h_top (the largest thin-film
+    cap h_max); both from the scenario's layout when not given."""
     kind, bx, bz, gx, gy, gz = bed_arrays_2d(scenario)
+    levels, coef = no_tables()
     if kind == TABLE:
         bx, bz = mirrored_table(bx, bz, scenario.domain.x, scenario.walls.x_min == "wall",
                                 scenario.walls.x_max == "wall")
-    return kind, bx, bz, gx, gy, gz, kernel_moments(scenario.numerics.kernel, dim=2)
+    elif not np.all(gz == gz.flat[0]):
+        if h0 is None or h_top is None:
+            parts = layout_2d(scenario)
+            h0 = scenario.numerics.h_factor * float(np.min(parts.spacing))
+            h_top = float(np.max(parts.h_max))
+        w = scenario.walls
+        walls = (w.x_min == "wall", w.x_max == "wall", (w.y_min or "wall") == "wall",
+                 (w.y_max or "wall") == "wall")
+        levels, coef = smoothed_grid_tables(scenario.numerics.kernel, gx, gy, gz,
+                                            scenario.domain.x, scenario.domain.y, walls, h0,
+                                            h_top)
+    return (kind, bx, bz, gx, gy, gz, kernel_moments(scenario.numerics.kernel, dim=2), levels,
+            coef)
 
 
 def mirrored_table(bed_x, bed_z, domain_x, wall_lo: bool, wall_hi: bool):
@@ -218,18 +239,19 @@ def mirrored_table(bed_x, bed_z, domain_x, wall_lo: bool, wall_hi: bool):
 
 
 def bed_mode(bed: tuple) -> int:
-    """How the static bed acts (integrator2d.F_BED): a table bed of one level is flat (no
-    force at all), any other table bed is kernel-smoothed, a grid bed acts by its point
-    gradient."""
-    kind, _, bz = bed[0], bed[1], bed[2]
+    """How the static bed acts (integrator2d.F_BED): a bed of one level is flat (no force at
+    all), any other table bed is kernel-smoothed exactly, any other grid bed through the
+    tables of its kernel-smoothed bed (BED_GRID_SMOOTHED). BED_POINT, a grid bed's point
+    gradient, is not chosen: it is kept for comparison (set run.flags[F_BED] by hand)."""
+    kind, bz, gz = bed[0], bed[2], bed[5]
     if kind == TABLE:
         return ig.BED_FLAT if np.all(bz == bz[0]) else ig.BED_SMOOTHED
-    return ig.BED_POINT
+    return ig.BED_FLAT if np.all(gz == gz.flat[0]) else ig.BED_GRID_SMOOTHED
 
 
 def _args(run: Run2D):
-    kind, bx, bz, gx, gy, gz, moments = run.bed
-    return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, run.slides,
+    kind, bx, bz, gx, gy, gz, moments, levels, coef = run.bed
+    return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, levels, coef, run.slides,
             run.slides_y, run.slide_nodes, run.motion_t, run.motion_s, run.slide_buf,
             run.boxes, run.bp)
 
@@ -338,7 +360,7 @@ def bed_at_points(run: Run2D, x, y) -> np.ndarray:
     """z_b(x, y, t) at points (static bed plus slides at the run's time)."""
     x = np.ascontiguousarray(x, dtype=np.float64).ravel()
     y = np.ascontiguousarray(y, dtype=np.float64).ravel()
-    kind, bx, bz, gx, gy, gz, _ = run.bed
+    kind, bx, bz, gx, gy, gz = run.bed[:6]
     z, dummy_x, dummy_y = np.empty(x.size), np.empty(x.size), np.empty(x.size)
     bed_fields_2d(kind, bx, bz, gx, gy, gz, x, y, x.size, z, dummy_x, dummy_y, 0.0, True)
     if run.slides.shape[0]:

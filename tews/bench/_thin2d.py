@@ -26,8 +26,8 @@ GROW = ig.GROW
 
 @nb.njit
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes,
-                  bp, t, ext_f, ext_i, stats, force):
+                  bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+                  motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(state, n, config, flags,
                                                                      ext_f, ext_i, stats)
@@ -38,8 +38,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     ax = state[AX]
     ay = state[AY]
     ig.bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y,
-                            grid_z, bed_moments, slides, slides_y, slide_nodes, motion_t,
-                            motion_s, slide_buf, t, ext_f, ext_i, total)
+                            grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
+                            slide_nodes, motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
     ig.pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
@@ -49,12 +49,12 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 
 @nb.njit
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-             bed_moments, slides,
-             slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+             bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                          grid_x, grid_y, grid_z, bed_moments, slides, slides_y,
-                                          slide_nodes, motion_t,
+                                          grid_x, grid_y, grid_z, bed_moments, bed_levels,
+                                          bed_coef, slides, slides_y, slide_nodes, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -66,9 +66,9 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 
 @nb.njit
 def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y,
-                          grid_z, bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
-                          slide_buf, boxes, bp, t,
-                          t_end, ext_f, ext_i, stats, force, impulse):
+                          grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
+                          slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, t, t_end,
+                          ext_f, ext_i, stats, force, impulse):
     steps = 0
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))
@@ -95,8 +95,8 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                             grid_x, grid_y, grid_z, bed_moments, slides, slides_y,
-                                             slide_nodes,
+                                             grid_x, grid_y, grid_z, bed_moments, bed_levels,
+                                             bed_coef, slides, slides_y, slide_nodes,
                                              motion_t, motion_s, slide_buf, boxes, bp, t,
                                              ext_f, ext_i, stats, force)
         if status != 0:

@@ -13,10 +13,11 @@ pair forces ``pair_forces``, shared with the benchmark's thin copy in tews.bench
     so that each cell's particles are contiguous in memory;
  3. depth solve (tews.core.depth2d), images copy their parent's depth, h and alpha;
  4. Bonet-Lok matrices if asked (tews.core.momentum2d), identity otherwise;
- 5. bed forces (``bed_forces``: the kernel-smoothed table bed, or a grid bed's point slope)
-    and slide slope, pair forces (tews.core.momentum2d), the walls' guard against fast
-    fronts (tews.boundaries.walls.wall_guard), structures' repulsion
-    (tews.boundaries.structures), whose reaction is the force on each structure.
+ 5. bed forces (``bed_forces``: the bed smoothed by each column's kernel, a table bed's
+    exactly, a grid bed's from its tables) and the slides' smoothed rises, pair forces
+    (tews.core.momentum2d), the walls' guard against fast fronts (tews.boundaries.walls.
+    wall_guard), structures' repulsion (tews.boundaries.structures), whose reaction is the
+    force on each structure.
 The extended arrays grow when the images outnumber their capacity (they are returned).
 
 State: ``state[FIELD, i]`` (rows below) and ``ids[0, i]``, the original particle index.
@@ -36,6 +37,7 @@ from tews.core.bed2d import bed_fields_2d
 from tews.core.cells import G_INVC, cell_grid, cell_reach, counting_sort
 from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
+from tews.core.gridbed2d import smoothed_grid_bed
 from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_smoothed_slides_2d
@@ -64,8 +66,9 @@ N_CONFIG = 13  # C_DAMP: velocity damping per step, only while settling (tews.si
  F_WALL_YHI, F_MAXIT, F_BED) = range(12)
 N_FLAGS = 12
 # F_BED: how the static bed acts (tews.simulation2d.bed_mode): none (flat), the kernel-smoothed
-# table bed (flat in y), the point gradient of a grid bed
-BED_FLAT, BED_SMOOTHED, BED_POINT = 0, 1, 2
+# table bed (flat in y), the point gradient of a grid bed (not chosen by bed_mode: kept for
+# comparison), the kernel-smoothed grid bed (tabulated, tews.core.gridbed2d)
+BED_FLAT, BED_SMOOTHED, BED_POINT, BED_GRID_SMOOTHED = 0, 1, 2, 3
 (S_NEWTON_FAIL, S_NEWTON_IT, S_OUT_VOL, S_MIN_DEPTH, S_MAX_SPEED, S_DEPTH_SOLVES, S_IMAGES,
  S_REFLECT, S_H_HELD) = range(9)
 N_STATS = 9
@@ -186,7 +189,7 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
 
 @nb.njit(cache=True)
 def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, dzdh):
+               bed_moments, bed_levels, bed_coef, dzdh):
     """state[AX/AY] = the static bed's acceleration (the pair forces add to it); dzdh[i] = the
     smoothed bed's d zbar/dh at particle i where it has one (dzdh may be of size 0 otherwise).
 
@@ -198,7 +201,13 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
       a_i = -g d zbar/dx; the h-derivative enters the pressure weights (``pressure_weights``).
       Why smoothed: a column's depth is a kernel average, so still water over a kink balances
       the kernel-averaged bed, not the point slope (tests/tews/test_2d_lake_at_rest.py).
-    - BED_POINT (a grid bed): -g grad z_b at the particle (bilinear patch), not smoothed.
+    - BED_GRID_SMOOTHED (a grid bed, the default): the same zbar(x, y, h) of the bilinear
+      grid, mirrored across walls, tabulated per run at levels of h (``bed_levels``,
+      ``bed_coef``) and interpolated (bicubic B-spline in x, y, Catmull-Rom in ln h:
+      tews.core.gridbed2d); a_i = -g grad F(x_i, y_i, h_i) and dzdh_i = dF/dh, the exact
+      derivatives of the interpolant F.
+    - BED_POINT (a grid bed, kept for comparison): -g grad z_b at the particle (bilinear
+      patch), not smoothed, no h-derivative.
     """
     ax = state[AX]
     ay = state[AY]
@@ -211,6 +220,10 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
         ax[:n] = 0.0
         ay[:n] = 0.0
         return
+    if mode == BED_GRID_SMOOTHED:
+        smoothed_grid_bed(bed_levels, bed_coef, state[X], state[Y], state[H], n, ax, ay, dzdh,
+                          g)
+        return
     kappa = 3.0 if flags[F_KERNEL] == 0 else 2.0
     smoothed_bed(bed_x, bed_z, state[X], state[H], n, np.empty(0), ax, dzdh, bed_moments, kappa)
     for i in range(n):
@@ -220,8 +233,10 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
 
 @nb.njit(cache=True, inline="always")
 def uses_pressure_weights(flags):
-    """Whether the bed or a slide has an h-derivative (a smoothed table bed or any slide)."""
-    return flags[F_BED] == BED_SMOOTHED or flags[F_SLIDES] == 1
+    """Whether the bed or a slide has an h-derivative (a smoothed table or grid bed, or any
+    slide)."""
+    return (flags[F_BED] == BED_SMOOTHED or flags[F_BED] == BED_GRID_SMOOTHED
+            or flags[F_SLIDES] == 1)
 
 
 @nb.njit(cache=True)
@@ -252,14 +267,14 @@ def pressure_weights(state, n, dzdh, ext_f, ext_i, total):
 
 @nb.njit(cache=True)
 def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                         bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
-                         slide_buf, t, ext_f, ext_i, total):
+                         bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
+                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total):
     """Step 5's bed part: state[AX/AY] = the bed's and the slides' accelerations (their
     kernel-smoothed rises, tews.sources.landslide2d), and the pressure weights they imply."""
     weighted = uses_pressure_weights(flags)
     dzdh = np.zeros(n if weighted else 0)
     bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, dzdh)
+               bed_moments, bed_levels, bed_coef, dzdh)
     if flags[F_SLIDES] == 1:
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_smoothed_slides_2d(flags[F_KERNEL], slide_buf, slides_y, slide_nodes, state[X],
@@ -270,8 +285,8 @@ def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, gri
 
 @nb.njit(cache=True)
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf,
-                  boxes, bp, t, ext_f, ext_i, stats, force):
+                  bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+                  motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     """Depth solve and accelerations at the current positions: (status, particle, need)."""
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
@@ -283,8 +298,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     ax = state[AX]
     ay = state[AY]
     bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                         bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
-                         slide_buf, t, ext_f, ext_i, total)
+                         bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
+                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
     pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
@@ -297,14 +312,13 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 
 @nb.njit(cache=True)
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-             bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes, bp,
-             t, ext_f,
-             ext_i, stats, force):
+             bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     """``accelerations``, growing the extended arrays as needed: (status, bad, ext_f, ext_i)."""
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                          grid_x, grid_y, grid_z, bed_moments, slides,
-                                          slides_y, slide_nodes, motion_t,
+                                          grid_x, grid_y, grid_z, bed_moments, bed_levels,
+                                          bed_coef, slides, slides_y, slide_nodes, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -420,9 +434,8 @@ def damp_velocities(state, n, damping):
 
 @nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes,
-               bp, t, t_end, ext_f,
-               ext_i, stats, force, impulse):
+               bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+               motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse):
     """Step from t to t_end (the last step lands on t_end); state[AX/AY] must hold a(t).
 
     ``impulse[s] += integral of force[s] dt`` (trapezoid over the steps).
@@ -458,10 +471,10 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                             grid_x, grid_y, grid_z, bed_moments, slides,
-                                             slides_y, slide_nodes, motion_t, motion_s,
-                                             slide_buf, boxes,
-                                             bp, t, ext_f, ext_i, stats, force)
+                                             grid_x, grid_y, grid_z, bed_moments, bed_levels,
+                                             bed_coef, slides, slides_y, slide_nodes, motion_t,
+                                             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
+                                             stats, force)
         if status != 0:
             return t, n, steps, status, bad, ext_f, ext_i
         for s in range(ns):
