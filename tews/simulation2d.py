@@ -284,8 +284,8 @@ def advance(run: Run2D, t_end: float) -> None:
         _fail(run, status, bad)
 
 
-def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
-              damping: float = 0.05) -> dict:
+def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str = "fire",
+              alpha: float = 0.1, damping: float = 0.05) -> dict:
     """Settle still water into the discrete equilibrium before t = 0 (the 1D settle,
     tews.simulation.settle, in 2D).
 
@@ -294,42 +294,68 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     (tews.core.integrator2d.bed_forces) the pressure weight (1 + 2 beta) / alpha is 1 + beta
     rather than 1 at the laid state, a residual of about beta g |grad zbar| (measured 0.12
     m/s^2 on the flanks of a 0.2 m Gaussian ridge at spacing 0.05 m, 1 % of the bed force).
-    Damped steps (v <- (1 - damping) v after each) with slides held at their start remove it;
-    then t, the step count, the statistics and the velocities are reset. Converged when the
-    largest speed is below 1e-7 sqrt(g d_max); after ``max_steps`` without, the laid state is
-    restored and the result says ``settle_converged = 0``. Only for still water
-    (tews.simulation.is_still_water) with ``numerics.settle``.
+    Steps with slides held at their start remove it, relaxed by ``method``:
+
+    - ``"fire"`` (the default): FIRE (tews.core.integrator2d.fire_velocities, mixing alpha
+      starting at ``alpha``): the velocities are turned toward the force and zeroed when the
+      power turns negative. Over a 2D bed (not uniform in y) the last of the residual goes
+      into vortical rearrangements of the lattice that cost almost no energy; damping makes
+      them crawl (measured on a 0.2 m 2D Gaussian bump, spacing 0.05 m, quintic 1.3: largest
+      speed 1.5e-6 m/s after 3000 steps of damping 0.05 in mid-basin, 1.1e-5 m/s where the
+      bump meets a wall, never converged), FIRE converges in 1500-2500 steps;
+    - ``"damped"``: v <- (1 - damping) v after each step (the 1D settle's way).
+
+    Then t, the step count, the statistics and the velocities are reset. Converged when the
+    largest speed is below 1e-7 sqrt(g d_max) and, with FIRE, the largest acceleration below
+    1e-8 g (FIRE zeroes the velocities now and then: the speed alone could stop it anywhere;
+    under damping the speed is the acceleration times dt / damping); after
+    ``max_steps`` without, the laid state is restored and the result says
+    ``settle_converged = 0``. Only for still water (tews.simulation.is_still_water) with
+    ``numerics.settle``.
 
     Not converging (measured): a square lattice that is unstable for the scenario's kernel
-    and h_factor (wendland 1.3: it drifts toward another arrangement), and a 2D slide, whose
-    slope is a centred difference over +-h_i (tews.sources.landslide2d), not the gradient of
-    an energy: 0.05 m/s left after 3000 steps on enet-grilli.
+    and h_factor (wendland 1.3: it drifts toward another arrangement), and, with damping, a 2D
+    slide (0.017 m/s left after 3000 steps on enet-grilli at 0.04 m).
     """
+    if method not in ("fire", "damped"):
+        raise ValueError(f"settle_2d: method must be 'fire' or 'damped', not {method!r}")
     t0 = time.perf_counter()
     g = float(run.config[ig.C_G])
     if np.hypot(run.state[ig.AX, :run.n], run.state[ig.AY, :run.n]).max() < 1e-10 * g:
         # at rest already (a flat bed without structures: the lattice is normalised for it)
         return {"settle_steps": 0, "settle_time_s": time.perf_counter() - t0,
-                "settle_final_speed": 0.0, "settle_converged": True}
+                "settle_final_speed": 0.0, "settle_final_acceleration": 0.0,
+                "settle_converged": True}
     laid = run.state[:, :run.n].copy(), run.ids[:, :run.n].copy(), run.n
     slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
-    run.config[ig.C_DAMP] = damping
+    if method == "fire":
+        run.config[ig.C_FIRE] = alpha
+        run.config[ig.C_FIRE_ALPHA] = alpha
+        run.config[ig.C_FIRE_POS] = 0.0
+    else:
+        run.config[ig.C_DAMP] = damping
     speed_scale = math.sqrt(g * float(run.state[ig.DEPTH, :run.n].max()))
     steps = 0
     dt_probe = run.config[ig.C_DT] if run.config[ig.C_DT] > 0 else ig.cfl_step_2d(
         run.state, run.n, g, run.config[ig.C_CFL])
-    speed = float("inf")
+    speed = acc = float("inf")
+
+    def at_rest():  # FIRE zeroes the velocities at times: its speed alone says too little
+        return speed < 1e-7 * speed_scale and (method != "fire" or acc < 1e-8 * g)
+
     try:
         while steps < max_steps:
             advance(run, run.t + chunk * dt_probe)
             steps = run.steps
-            speed = float(np.hypot(run.state[ig.U, :run.n], run.state[ig.V, :run.n]).max())
-            if speed < 1e-7 * speed_scale:
+            s = run.state
+            speed = float(np.hypot(s[ig.U, :run.n], s[ig.V, :run.n]).max())
+            acc = float(np.hypot(s[ig.AX, :run.n], s[ig.AY, :run.n]).max())
+            if at_rest():
                 break
     finally:
         run.slides = slides
-        run.config[ig.C_DAMP] = 0.0
-    converged = speed < 1e-7 * speed_scale
+        run.config[[ig.C_DAMP, ig.C_FIRE, ig.C_FIRE_ALPHA, ig.C_FIRE_POS]] = 0.0
+    converged = at_rest()
     if not converged:
         # no equilibrium found (an unstable lattice, a force that is no gradient): the laid
         # state is the better start (measured on enet-grilli: the unfinished settle's state
@@ -347,7 +373,8 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     run.impulse[:] = 0.0
     accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
-            "settle_final_speed": speed, "settle_converged": converged}
+            "settle_final_speed": speed, "settle_final_acceleration": acc,
+            "settle_converged": converged}
 
 
 def _update_slide_buf(run: Run2D) -> None:

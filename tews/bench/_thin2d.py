@@ -109,6 +109,8 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
             manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
         if config[ig.C_DAMP] > 0.0:
             ig.damp_velocities(state, n, config[ig.C_DAMP])
+        if config[ig.C_FIRE] > 0.0:
+            ig.fire_velocities(state, n, config)
         for i in range(n):
             s2 = math.hypot(state[U, i], state[V, i])
             if not math.isfinite(s2):

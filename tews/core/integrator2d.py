@@ -60,8 +60,13 @@ STATUS = {
 }
 GROW = 7  # internal: the extended arrays are too small
 
-C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP = range(13)
-N_CONFIG = 13  # C_DAMP: velocity damping per step, only while settling (tews.simulation2d.settle_2d)
+(C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP,
+ C_FIRE, C_FIRE_ALPHA, C_FIRE_POS) = range(16)
+N_CONFIG = 16
+# only while settling (tews.simulation2d.settle_2d), 0 otherwise: C_DAMP, velocity damping per
+# step; C_FIRE, FIRE's starting mixing alpha (``fire_velocities``), with its running alpha and
+# its count of steps since the power was last negative
+FIRE_N_MIN, FIRE_F_ALPHA = 5, 0.99  # FIRE (Bitzek et al. 2006): steps before alpha shrinks, rate
 (F_KERNEL, F_VISC, F_FRICTION, F_CORR, F_SLIDES, F_STRUCT, F_WALL_XLO, F_WALL_XHI, F_WALL_YLO,
  F_WALL_YHI, F_MAXIT, F_BED) = range(12)
 N_FLAGS = 12
@@ -433,6 +438,48 @@ def damp_velocities(state, n, damping):
 
 
 @nb.njit(cache=True)
+def fire_velocities(state, n, config):
+    """One FIRE step on the velocities (Bitzek et al. 2006; tews.simulation2d.settle_2d).
+
+    With the power P = sum_i V_i a_i . v_i: if P > 0, v <- (1 - alpha) v + alpha (|v| / |a|) a
+    (norms weighted by V_i, the kinetic-energy metric), and alpha shrinks by FIRE_F_ALPHA per
+    step after FIRE_N_MIN such steps; if P <= 0 the velocities are zeroed and alpha restarts at
+    config[C_FIRE]. The step itself is not changed (CFL). Inertia carries the columns along
+    the soft directions of the energy, where damping makes them crawl: still water over a 2D
+    bump creeps into its equilibrium by vortical rearrangements of the lattice that cost almost
+    no energy (measured: damping 0.05 per step left 1e-5 m/s after 3000 steps, FIRE 1e-8).
+    """
+    p = 0.0
+    vv = 0.0
+    aa = 0.0
+    for i in range(n):
+        m = state[VOL, i]
+        u = state[U, i]
+        v = state[V, i]
+        ax = state[AX, i]
+        ay = state[AY, i]
+        p += m * (ax * u + ay * v)
+        vv += m * (u * u + v * v)
+        aa += m * (ax * ax + ay * ay)
+    if p > 0.0 and aa > 0.0:
+        alpha = config[C_FIRE_ALPHA]
+        keep = 1.0 - alpha
+        mix = alpha * math.sqrt(vv / aa)
+        for i in range(n):
+            state[U, i] = keep * state[U, i] + mix * state[AX, i]
+            state[V, i] = keep * state[V, i] + mix * state[AY, i]
+        config[C_FIRE_POS] += 1.0
+        if config[C_FIRE_POS] > FIRE_N_MIN:
+            config[C_FIRE_ALPHA] = alpha * FIRE_F_ALPHA
+    else:
+        for i in range(n):
+            state[U, i] = 0.0
+            state[V, i] = 0.0
+        config[C_FIRE_ALPHA] = config[C_FIRE]
+        config[C_FIRE_POS] = 0.0
+
+
+@nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
                motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse):
@@ -485,6 +532,8 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
         if config[C_DAMP] > 0.0:
             damp_velocities(state, n, config[C_DAMP])
+        if config[C_FIRE] > 0.0:
+            fire_velocities(state, n, config)
         for i in range(n):
             s2 = math.hypot(state[U, i], state[V, i])
             if not math.isfinite(s2):
