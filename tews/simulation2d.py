@@ -54,7 +54,7 @@ import tews
 from tews.boundaries.structures import pack_structures
 from tews.core import integrator2d as ig
 from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
-from tews.core.gridbed2d import no_tables, smoothed_grid_tables
+from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs.sample2d import sample_points_2d
@@ -398,14 +398,34 @@ def bed_at_points(run: Run2D, x, y) -> np.ndarray:
     return z
 
 
-def surface(run: Run2D) -> np.ndarray:
-    """eta_i = z_b(x_i, y_i, t) + d_i of each column."""
+def column_bed(run: Run2D) -> np.ndarray:
+    """The bed under each column as the surface and the energy count it.
+
+    Over an uneven grid bed (BED_GRID_SMOOTHED) the model's bed, the kernel-smoothed zbar(x_i,
+    y_i, h_i) the column feels (tews.core.gridbed2d): the depth is a kernel average, and still
+    water is at rest where zbar + d is level, so z_b + d would show the smoothing's offset
+    z_b - zbar as a standing dip or bump at every kink of the bed (measured: -2.8 mm at the
+    toe of the conical island at spacing 0.1 m, 10 % of the incident crest; it grows with h).
+    Otherwise (table beds, slides) the point bed z_b(x_i, y_i, t), as before. Run-up
+    (TransectWriter) stays on the point bed: it is where the water's edge is on the bed.
+    """
     s, n = run.state, run.n
-    return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n]) + s[ig.DEPTH, :n]
+    if run.flags[ig.F_BED] == ig.BED_GRID_SMOOTHED:
+        out = np.empty((4, n))
+        grid_bed_at(run.bed[7], run.bed[8], s[ig.X, :n].copy(), s[ig.Y, :n].copy(),
+                    s[ig.H, :n].copy(), out)
+        return out[0]
+    return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+
+
+def surface(run: Run2D) -> np.ndarray:
+    """eta_i = zb_i + d_i of each column, zb_i from ``column_bed``."""
+    return column_bed(run) + run.state[ig.DEPTH, :run.n]
 
 
 def sample(run: Run2D, x, y) -> np.ndarray:
-    """rows (eta, depth, u, v, area) of the current state at points (NaN where dry).
+    """rows (eta, depth, u, v, area) of the current state at points (NaN where dry); eta is
+    the Shepard average of the columns' zb_j + d_j (zb_j from ``column_bed``).
 
     The particles' wall images (tews.boundaries.walls.build_images, the same the dynamics
     uses) take part, so a point on or near a side has its full kernel support: without them
@@ -428,7 +448,7 @@ def sample(run: Run2D, x, y) -> np.ndarray:
     total = build_images(s[ig.X], s[ig.Y], s[ig.H], n, bounds, is_wall, kappa, tx, ty, src, code)
     src, code = src[:total], code[:total]
     su, sv = image_signs_array(code)
-    zb = bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+    zb = column_bed(run)
     out = np.empty((5, x.size))
     sample_points_2d(run.kernel_id, x, y, tx[:total].copy(), ty[:total].copy(),
                      s[ig.VOL, src], s[ig.DEPTH, src], s[ig.H, src], su * s[ig.U, src],
@@ -437,10 +457,10 @@ def sample(run: Run2D, x, y) -> np.ndarray:
 
 
 def energy(run: Run2D):
-    """(mass, kinetic, potential, momentum x, momentum y)."""
+    """(mass, kinetic, potential, momentum x, momentum y), the bed from ``column_bed`` (over a
+    grid bed the energy the dynamics conserves)."""
     s, n = run.state, run.n
-    zb = bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
-    return ig.energy_2d(s, n, run.config[ig.C_G], zb, RHO)
+    return ig.energy_2d(s, n, run.config[ig.C_G], column_bed(run), RHO)
 
 
 # ------------------------------------------------------------------------- output writers
