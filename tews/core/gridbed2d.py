@@ -66,8 +66,8 @@ PAD = 6  # nodes beyond each side of the domain (the spline prefilter's edge fad
 COEF_DTYPE = np.float32
 LEVEL_STEP = math.log(math.sqrt(2.0))  # ln h from one level to the next
 # columns of a level row
-L_H, L_X0, L_Y0, L_DX, L_DY, L_NX, L_NY, L_FIRST = range(8)
-N_LEVEL_COLS = 8
+L_H, L_X0, L_Y0, L_DX, L_DY, L_NX, L_NY, L_FIRST, L_IDX, L_IDY, L_IH = range(11)
+N_LEVEL_COLS = 11
 
 
 def no_tables():
@@ -136,8 +136,8 @@ def smoothed_grid_tables(kernel: str, gx, gy, gz, domain_x, domain_y, walls, h0:
     """(levels, coef): the tables of zbar for a grid bed (module docstring).
 
     ``walls`` = (x_min, x_max, y_min, y_max) booleans, True for a wall. ``levels[k]`` holds
-    h_k, the first node (x0, y0, padded), the spacings, the node counts and where level k's
-    coefficients start in ``coef`` (row-major, y outer).
+    h_k, the first node (x0, y0, padded), the spacings, the node counts, where level k's
+    coefficients start in ``coef`` (row-major, y outer), 1 / dx, 1 / dy and 1 / h_k.
     """
     from scipy.ndimage import spline_filter
     from scipy.signal import fftconvolve
@@ -177,7 +177,7 @@ def smoothed_grid_tables(kernel: str, gx, gy, gz, domain_x, domain_y, walls, h0:
         zbar = fftconvolve(z, w, mode="valid")[::m, ::m] + z_ref
         assert zbar.shape == (ny, nx), (zbar.shape, ny, nx)
         c = spline_filter(zbar, order=3, mode="mirror", output=np.float64)
-        rows.append([h, x0, y0, dx, dy, nx, ny, first])
+        rows.append([h, x0, y0, dx, dy, nx, ny, first, 1.0 / dx, 1.0 / dy, 1.0 / h])
         parts.append(c.ravel())
         first += nx * ny
     return np.array(rows, dtype=np.float64), np.concatenate(parts).astype(COEF_DTYPE)
@@ -205,14 +205,24 @@ def _bspline(f):
 
 
 @nb.njit(cache=True, inline="always")
+def _row(coef, k, bx0, bx1, bx2, bx3, ex0, ex1, ex2, ex3):
+    c0 = coef[k]
+    c1 = coef[k + 1]
+    c2 = coef[k + 2]
+    c3 = coef[k + 3]
+    return (bx0 * c0 + bx1 * c1 + bx2 * c2 + bx3 * c3,
+            ex0 * c0 + ex1 * c1 + ex2 * c2 + ex3 * c3)
+
+
+@nb.njit(cache=True, inline="always")
 def _level(levels, coef, l, x, y):
     """(S, dS/dx, dS/dy) of level l's bicubic B-spline at (x, y)."""
-    dx = levels[l, L_DX]
-    dy = levels[l, L_DY]
     nx = int(levels[l, L_NX])
     ny = int(levels[l, L_NY])
-    u = (x - levels[l, L_X0]) / dx
-    v = (y - levels[l, L_Y0]) / dy
+    idx = levels[l, L_IDX]
+    idy = levels[l, L_IDY]
+    u = (x - levels[l, L_X0]) * idx
+    v = (y - levels[l, L_Y0]) * idy
     i = int(math.floor(u))
     j = int(math.floor(v))
     # beyond the pads (never inside the domain) the end cell's cubic continues: still smooth
@@ -220,30 +230,15 @@ def _level(levels, coef, l, x, y):
     j = min(max(j, 1), ny - 3)
     bx0, bx1, bx2, bx3, ex0, ex1, ex2, ex3 = _bspline(u - i)
     by0, by1, by2, by3, ey0, ey1, ey2, ey3 = _bspline(v - j)
-    s = 0.0
-    sx = 0.0
-    sy = 0.0
-    base = int(levels[l, L_FIRST]) + (j - 1) * nx + i - 1
-    for b in range(4):
-        k = base + b * nx
-        c0 = coef[k]
-        c1 = coef[k + 1]
-        c2 = coef[k + 2]
-        c3 = coef[k + 3]
-        r = bx0 * c0 + bx1 * c1 + bx2 * c2 + bx3 * c3
-        rd = ex0 * c0 + ex1 * c1 + ex2 * c2 + ex3 * c3
-        if b == 0:
-            wy, wdy = by0, ey0
-        elif b == 1:
-            wy, wdy = by1, ey1
-        elif b == 2:
-            wy, wdy = by2, ey2
-        else:
-            wy, wdy = by3, ey3
-        s += wy * r
-        sx += wy * rd
-        sy += wdy * r
-    return s, sx / dx, sy / dy
+    k = int(levels[l, L_FIRST]) + (j - 1) * nx + i - 1
+    r0, d0 = _row(coef, k, bx0, bx1, bx2, bx3, ex0, ex1, ex2, ex3)
+    r1, d1 = _row(coef, k + nx, bx0, bx1, bx2, bx3, ex0, ex1, ex2, ex3)
+    r2, d2 = _row(coef, k + 2 * nx, bx0, bx1, bx2, bx3, ex0, ex1, ex2, ex3)
+    r3, d3 = _row(coef, k + 3 * nx, bx0, bx1, bx2, bx3, ex0, ex1, ex2, ex3)
+    s = by0 * r0 + by1 * r1 + by2 * r2 + by3 * r3
+    sx = (by0 * d0 + by1 * d1 + by2 * d2 + by3 * d3) * idx
+    sy = (ey0 * r0 + ey1 * r1 + ey2 * r2 + ey3 * r3) * idy
+    return s, sx, sy
 
 
 @nb.njit(cache=True, inline="always")
@@ -259,50 +254,38 @@ def _reflect(l, nlev):
 def grid_bed_point(levels, coef, x, y, h):
     """(zbar, d zbar/dx, d zbar/dy, d zbar/dh) of the interpolant F at one point (module doc)."""
     nlev = levels.shape[0]
-    s = math.log(h / levels[0, L_H]) / LEVEL_STEP
-    clamped = False
-    if s <= 0.0:
-        j = 0
-        t = 0.0
-        clamped = True
-    elif s >= nlev - 1:
-        j = nlev - 2
-        t = 1.0
-        clamped = True
-    else:
-        j = int(s)
-        if j > nlev - 2:
-            j = nlev - 2
-        t = s - j
+    s = math.log(h * levels[0, L_IH]) * (1.0 / LEVEL_STEP)
+    if s <= 0.0:  # clamped below the first level (F constant in h, as its reflection makes it)
+        z, zx, zy = _level(levels, coef, 0, x, y)
+        return z, zx, zy, 0.0
+    if s >= nlev - 1:  # clamped above the last
+        z, zx, zy = _level(levels, coef, nlev - 1, x, y)
+        return z, zx, zy, 0.0
+    j = min(int(s), nlev - 2)
+    t = s - j
     t2 = t * t
     t3 = t2 * t
-    z = 0.0
-    zx = 0.0
-    zy = 0.0
-    zt = 0.0
-    for a in range(4):
-        if a == 0:
-            c = 0.5 * (-t + 2.0 * t2 - t3)
-            cd = 0.5 * (-1.0 + 4.0 * t - 3.0 * t2)
-        elif a == 1:
-            c = 0.5 * (2.0 - 5.0 * t2 + 3.0 * t3)
-            cd = 0.5 * (-10.0 * t + 9.0 * t2)
-        elif a == 2:
-            c = 0.5 * (t + 4.0 * t2 - 3.0 * t3)
-            cd = 0.5 * (1.0 + 8.0 * t - 9.0 * t2)
-        else:
-            c = 0.5 * (-t2 + t3)
-            cd = 0.5 * (-2.0 * t + 3.0 * t2)
-        if clamped:
-            cd = 0.0
-        if c == 0.0 and cd == 0.0:
-            continue
-        sl, slx, sly = _level(levels, coef, _reflect(j - 1 + a, nlev), x, y)
-        z += c * sl
-        zx += c * slx
-        zy += c * sly
-        zt += cd * sl
-    return z, zx, zy, zt / (LEVEL_STEP * h)
+    # Catmull-Rom weights of the levels j-1 .. j+2 and their t-derivatives
+    c0 = 0.5 * (-t + 2.0 * t2 - t3)
+    c1 = 0.5 * (2.0 - 5.0 * t2 + 3.0 * t3)
+    c2 = 0.5 * (t + 4.0 * t2 - 3.0 * t3)
+    c3 = 0.5 * (-t2 + t3)
+    e0 = 0.5 * (-1.0 + 4.0 * t - 3.0 * t2)
+    e1 = 0.5 * (-10.0 * t + 9.0 * t2)
+    e2 = 0.5 * (1.0 + 8.0 * t - 9.0 * t2)
+    e3 = 0.5 * (-2.0 * t + 3.0 * t2)
+    s0, s0x, s0y = _level(levels, coef, _reflect(j - 1, nlev), x, y)
+    s1, s1x, s1y = _level(levels, coef, j, x, y)
+    s2, s2x, s2y = _level(levels, coef, j + 1, x, y)
+    if c3 == 0.0 and e3 == 0.0:  # exactly on level j (still water at h0)
+        s3 = s3x = s3y = 0.0
+    else:
+        s3, s3x, s3y = _level(levels, coef, _reflect(j + 2, nlev), x, y)
+    z = c0 * s0 + c1 * s1 + c2 * s2 + c3 * s3
+    zx = c0 * s0x + c1 * s1x + c2 * s2x + c3 * s3x
+    zy = c0 * s0y + c1 * s1y + c2 * s2y + c3 * s3y
+    zt = e0 * s0 + e1 * s1 + e2 * s2 + e3 * s3
+    return z, zx, zy, zt * (1.0 / LEVEL_STEP) / h
 
 
 @nb.njit(cache=True, parallel=True)
