@@ -402,10 +402,13 @@ def column_bed(run: Run2D) -> np.ndarray:
     """The bed under each column as the surface and the energy count it.
 
     Over an uneven grid bed (BED_GRID_SMOOTHED) the model's bed, the kernel-smoothed zbar(x_i,
-    y_i, h_i) the column feels (tews.core.gridbed2d): the depth is a kernel average, and still
-    water is at rest where zbar + d is level, so z_b + d would show the smoothing's offset
-    z_b - zbar as a standing dip or bump at every kink of the bed (measured: -2.8 mm at the
-    toe of the conical island at spacing 0.1 m, 10 % of the incident crest; it grows with h).
+    y_i, h_i) the column feels (tews.core.gridbed2d). The depth is a kernel average: for
+    water of true depth D = level - z_b, d_i ~ level - zbar_i (the laid lattice reads zbar + d
+    = level to 4e-5 m over a 0.2 m bump at spacing 0.05 m), while z_b + d shows the
+    smoothing's offset z_b - zbar as a standing dip or bump at every bend of the bed (-2.8 mm
+    at the conical island's toe at spacing 0.1 m, 10 % of the incident crest at gauge g6; it
+    grows with h). The settled equilibrium is not quite level in either reading: over the
+    bump's top zbar + d = -3.4 mm, z_b + d = +4.9 mm (the pressure weights' beta terms).
     Otherwise (table beds, slides) the point bed z_b(x_i, y_i, t), as before. Run-up
     (TransectWriter) stays on the point bed: it is where the water's edge is on the bed.
     """
