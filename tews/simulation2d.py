@@ -54,6 +54,7 @@ import tews
 from tews.boundaries.structures import pack_structures
 from tews.core import integrator2d as ig
 from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
+from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs.sample2d import sample_points_2d
@@ -77,7 +78,8 @@ class Run2D:
     n: int
     config: np.ndarray
     flags: np.ndarray
-    bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments): bed_arrays_run
+    bed: tuple  # (kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments, levels, coef):
+    # bed_arrays_run
     slides: np.ndarray
     slides_y: np.ndarray  # per slide: y0, width and its quadrature node grid (landslide2d)
     slide_nodes: np.ndarray  # the slides' quadrature node weights at unit peak
@@ -123,7 +125,8 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     state[ig.H] = np.minimum(parts.h_const / np.sqrt(parts.depth0), parts.h_max)
     state[ig.ALPHA] = 1.0
     ids = np.arange(n, dtype=np.int64).reshape(1, n)
-    bed = bed_arrays_run(scenario)
+    bed = bed_arrays_run(scenario, num.h_factor * float(np.min(parts.spacing)),
+                         float(np.max(parts.h_max)))
     slides, mt, ms = pack_slides(scenario, bed[1], bed[2])
     slide_buf = np.zeros((max(slides.shape[0], 1), 5))
     slides_y, slide_nodes = pack_slides_y(scenario), np.zeros(0)
@@ -175,15 +178,33 @@ def build_run_2d(scenario: Scenario) -> Run2D:
                  extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0])})
 
 
-def bed_arrays_run(scenario: Scenario) -> tuple:
-    """tews.core.bed2d.bed_arrays_2d plus the marginal kernel's moment tables that smooth a
-    table bed (tews.core.integrator2d.bed_forces); a table bed is mirrored across the x walls
-    (``mirrored_table``)."""
+def bed_arrays_run(scenario: Scenario, h0: float | None = None,
+                   h_top: float | None = None) -> tuple:
+    """(kind, bed_x, bed_z, grid_x, grid_y, grid_z, moments, levels, coef): tews.core.bed2d.
+    bed_arrays_2d, the marginal kernel's moment tables that smooth a table bed (tews.core.
+    integrator2d.bed_forces; a table bed is mirrored across the x walls, ``mirrored_table``),
+    and for an uneven grid bed the tables of its kernel-smoothed bed (tews.core.gridbed2d.
+    smoothed_grid_tables, mirrored across every wall), made for smoothing lengths from h0 / 2
+    (h0 = h_factor times the finest particle spacing) to beyond h_top (the largest thin-film
+    cap h_max); both from the scenario's layout when not given."""
     kind, bx, bz, gx, gy, gz = bed_arrays_2d(scenario)
+    levels, coef = no_tables()
     if kind == TABLE:
         bx, bz = mirrored_table(bx, bz, scenario.domain.x, scenario.walls.x_min == "wall",
                                 scenario.walls.x_max == "wall")
-    return kind, bx, bz, gx, gy, gz, kernel_moments(scenario.numerics.kernel, dim=2)
+    elif not np.all(gz == gz.flat[0]):
+        if h0 is None or h_top is None:
+            parts = layout_2d(scenario)
+            h0 = scenario.numerics.h_factor * float(np.min(parts.spacing))
+            h_top = float(np.max(parts.h_max))
+        w = scenario.walls
+        walls = (w.x_min == "wall", w.x_max == "wall", (w.y_min or "wall") == "wall",
+                 (w.y_max or "wall") == "wall")
+        levels, coef = smoothed_grid_tables(scenario.numerics.kernel, gx, gy, gz,
+                                            scenario.domain.x, scenario.domain.y, walls, h0,
+                                            h_top)
+    return (kind, bx, bz, gx, gy, gz, kernel_moments(scenario.numerics.kernel, dim=2), levels,
+            coef)
 
 
 def mirrored_table(bed_x, bed_z, domain_x, wall_lo: bool, wall_hi: bool):
@@ -218,18 +239,19 @@ def mirrored_table(bed_x, bed_z, domain_x, wall_lo: bool, wall_hi: bool):
 
 
 def bed_mode(bed: tuple) -> int:
-    """How the static bed acts (integrator2d.F_BED): a table bed of one level is flat (no
-    force at all), any other table bed is kernel-smoothed, a grid bed acts by its point
-    gradient."""
-    kind, _, bz = bed[0], bed[1], bed[2]
+    """How the static bed acts (integrator2d.F_BED): a bed of one level is flat (no force at
+    all), any other table bed is kernel-smoothed exactly, any other grid bed through the
+    tables of its kernel-smoothed bed (BED_GRID_SMOOTHED). BED_POINT, a grid bed's point
+    gradient, is not chosen: it is kept for comparison (set run.flags[F_BED] by hand)."""
+    kind, bz, gz = bed[0], bed[2], bed[5]
     if kind == TABLE:
         return ig.BED_FLAT if np.all(bz == bz[0]) else ig.BED_SMOOTHED
-    return ig.BED_POINT
+    return ig.BED_FLAT if np.all(gz == gz.flat[0]) else ig.BED_GRID_SMOOTHED
 
 
 def _args(run: Run2D):
-    kind, bx, bz, gx, gy, gz, moments = run.bed
-    return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, run.slides,
+    kind, bx, bz, gx, gy, gz, moments, levels, coef = run.bed
+    return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, levels, coef, run.slides,
             run.slides_y, run.slide_nodes, run.motion_t, run.motion_s, run.slide_buf,
             run.boxes, run.bp)
 
@@ -262,18 +284,23 @@ def advance(run: Run2D, t_end: float) -> None:
         _fail(run, status, bad)
 
 
-# settled: largest speed below SETTLED_SPEED sqrt(g d_max); a settle that stops short of it
-# (step cap, or stalled for STALL_CHUNKS chunks) keeps its state if below KEEP_SPEED, else the
-# laid state is restored (measured, spacing 0.04 m: enet-grilli without its slide stops at
-# 3.4e-6 m/s = 9e-7 sqrt(g d_max) after 3000 steps, kept; with its still slide it stalls at
-# 0.017 m/s, restored)
+# settled: largest speed below SETTLED_SPEED sqrt(g d_max) (and with FIRE the largest
+# acceleration below SETTLED_ACCELERATION g). A settle that stops short of it (step cap, or
+# stalled: STALL_CHUNKS chunks without halving the smallest residual before them) keeps its
+# state if below KEEP_SPEED and KEEP_ACCELERATION, else the laid state is restored. Measured
+# with damping at spacing 0.04 m: enet-grilli without its slide stopped at 3.4e-6 m/s (9e-7
+# sqrt(g d_max)) after 3000 steps, kept; with its still slide it stalled at 0.017 m/s,
+# restored.
 SETTLED_SPEED = 1e-7
+SETTLED_ACCELERATION = 1e-8  # of g, with FIRE (it zeroes the velocities at times)
 KEEP_SPEED = 1e-4
+KEEP_ACCELERATION = 1e-5  # of g
 STALL_CHUNKS = 10
 
 
-def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
-              damping: float = 0.05) -> dict:
+def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str = "fire",
+              alpha: float = 0.1, damping: float = 0.05) -> dict:
+
     """Settle still water into the discrete equilibrium before t = 0 (the 1D settle,
     tews.simulation.settle, in 2D).
 
@@ -282,51 +309,78 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     (tews.core.integrator2d.bed_forces) the pressure weight (1 + 2 beta) / alpha is 1 + beta
     rather than 1 at the laid state, a residual of about beta g |grad zbar| (measured 0.12
     m/s^2 on the flanks of a 0.2 m Gaussian ridge at spacing 0.05 m, 1 % of the bed force).
-    Damped steps (v <- (1 - damping) v after each) with slides held at their start remove it;
-    then t, the step count, the statistics and the velocities are reset. Converged when the
-    largest speed is below SETTLED_SPEED sqrt(g d_max); it also stops after ``max_steps`` or
-    when stalled (STALL_CHUNKS chunks without halving the best speed), keeping its state if
-    the speed is below KEEP_SPEED sqrt(g d_max), else restoring the laid state; the result
-    says ``settle_converged`` (0 or 1) and ``settle_final_speed_m_s``. Only for still water
+    Steps with slides held at their start remove it, relaxed by ``method``:
+
+    - ``"fire"`` (the default): FIRE (tews.core.integrator2d.fire_velocities, mixing alpha
+      starting at ``alpha``): the velocities are turned toward the force and zeroed when the
+      power turns negative. Over a 2D bed (not uniform in y) the last of the residual goes
+      into vortical rearrangements of the lattice that cost almost no energy; damping makes
+      them crawl (measured on a 0.2 m 2D Gaussian bump, spacing 0.05 m, quintic 1.3: largest
+      speed 1.5e-6 m/s after 3000 steps of damping 0.05 in mid-basin, 1.1e-5 m/s where the
+      bump meets a wall, never converged), FIRE converges in 1500-2500 steps;
+    - ``"damped"``: v <- (1 - damping) v after each step (the 1D settle's way).
+
+    Then t, the step count, the statistics and the velocities are reset. Converged when the
+    largest speed is below SETTLED_SPEED sqrt(g d_max) and, with FIRE, the largest
+    acceleration below SETTLED_ACCELERATION g (FIRE zeroes the velocities now and then: the
+    speed alone could stop it anywhere; under damping the speed is the acceleration times
+    dt / damping). It also stops after ``max_steps`` or when stalled (STALL_CHUNKS chunks
+    without halving the smallest residual), keeping its state below KEEP_SPEED and
+    KEEP_ACCELERATION, else restoring the laid state; the result says ``settle_converged``
+    (0 or 1) and ``settle_final_speed_m_s``. Only for still water
     (tews.simulation.is_still_water) with ``numerics.settle``.
 
     Not converging (measured): a square lattice that is unstable for the scenario's kernel
-    and h_factor (wendland 1.3: it drifts toward another arrangement), and still water over
-    a 2D slide (enet-grilli at 0.04 m, quintic 1.3: stalled at 0.017 m/s, at its lateral rim;
+    and h_factor (wendland 1.3: it drifts toward another arrangement), and, with damping, a 2D
+    slide (enet-grilli at 0.04 m, quintic 1.3: stalled at 0.017 m/s at its lateral rim;
     tews.sources.landslide2d).
     """
+    if method not in ("fire", "damped"):
+        raise ValueError(f"settle_2d: method must be 'fire' or 'damped', not {method!r}")
     t0 = time.perf_counter()
     g = float(run.config[ig.C_G])
     if np.hypot(run.state[ig.AX, :run.n], run.state[ig.AY, :run.n]).max() < 1e-10 * g:
         # at rest already (a flat bed without structures: the lattice is normalised for it)
         return {"settle_steps": 0, "settle_time_s": time.perf_counter() - t0,
-                "settle_final_speed": 0.0, "settle_converged": True}
+                "settle_final_speed": 0.0, "settle_final_acceleration": 0.0,
+                "settle_converged": True}
     laid = run.state[:, :run.n].copy(), run.ids[:, :run.n].copy(), run.n
     slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
-    run.config[ig.C_DAMP] = damping
+    if method == "fire":
+        run.config[ig.C_FIRE] = alpha
+        run.config[ig.C_FIRE_ALPHA] = alpha
+        run.config[ig.C_FIRE_POS] = 0.0
+    else:
+        run.config[ig.C_DAMP] = damping
     speed_scale = math.sqrt(g * float(run.state[ig.DEPTH, :run.n].max()))
     steps = 0
     dt_probe = run.config[ig.C_DT] if run.config[ig.C_DT] > 0 else ig.cfl_step_2d(
         run.state, run.n, g, run.config[ig.C_CFL])
-    speed = float("inf")
-    history = []  # the largest speed after each chunk
+    speed = acc = float("inf")
+
+    def below(v_frac, a_frac):  # FIRE zeroes the velocities at times: speed alone says little
+        return speed < v_frac * speed_scale and (method != "fire" or acc < a_frac * g)
+
+    history = []  # the residual after each chunk: acceleration with FIRE, else speed
+
     try:
         while steps < max_steps:
             advance(run, run.t + chunk * dt_probe)
             steps = run.steps
-            speed = float(np.hypot(run.state[ig.U, :run.n], run.state[ig.V, :run.n]).max())
-            history.append(speed)
-            if speed < SETTLED_SPEED * speed_scale:
+            s = run.state
+            speed = float(np.hypot(s[ig.U, :run.n], s[ig.V, :run.n]).max())
+            acc = float(np.hypot(s[ig.AX, :run.n], s[ig.AY, :run.n]).max())
+            history.append(acc if method == "fire" else speed)
+            if below(SETTLED_SPEED, SETTLED_ACCELERATION):
                 break
-            # stalled: the last STALL_CHUNKS chunks did not halve the best speed before them
             if (len(history) > STALL_CHUNKS
                     and min(history[-STALL_CHUNKS:]) > 0.5 * min(history[:-STALL_CHUNKS])):
                 break
     finally:
         run.slides = slides
-        run.config[ig.C_DAMP] = 0.0
-    converged = speed < SETTLED_SPEED * speed_scale
-    if speed >= KEEP_SPEED * speed_scale:
+        run.config[[ig.C_DAMP, ig.C_FIRE, ig.C_FIRE_ALPHA, ig.C_FIRE_POS]] = 0.0
+    converged = below(SETTLED_SPEED, SETTLED_ACCELERATION)
+    if not below(KEEP_SPEED, KEEP_ACCELERATION):
         # no equilibrium near (an unstable lattice, a still slide): the laid state is the
         # better start (measured on enet-grilli with the former slide force: the unfinished
         # settle's state doubled the g1 error), so go back to it and say so
@@ -343,7 +397,8 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100,
     run.impulse[:] = 0.0
     accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
-            "settle_final_speed": speed, "settle_converged": converged}
+            "settle_final_speed": speed, "settle_final_acceleration": acc,
+            "settle_converged": converged}
 
 
 def _update_slide_buf(run: Run2D) -> None:
@@ -356,7 +411,7 @@ def bed_at_points(run: Run2D, x, y) -> np.ndarray:
     """z_b(x, y, t) at points (static bed plus slides at the run's time)."""
     x = np.ascontiguousarray(x, dtype=np.float64).ravel()
     y = np.ascontiguousarray(y, dtype=np.float64).ravel()
-    kind, bx, bz, gx, gy, gz, _ = run.bed
+    kind, bx, bz, gx, gy, gz = run.bed[:6]
     z, dummy_x, dummy_y = np.empty(x.size), np.empty(x.size), np.empty(x.size)
     bed_fields_2d(kind, bx, bz, gx, gy, gz, x, y, x.size, z, dummy_x, dummy_y, 0.0, True)
     if run.slides.shape[0]:
@@ -365,14 +420,37 @@ def bed_at_points(run: Run2D, x, y) -> np.ndarray:
     return z
 
 
-def surface(run: Run2D) -> np.ndarray:
-    """eta_i = z_b(x_i, y_i, t) + d_i of each column."""
+def column_bed(run: Run2D) -> np.ndarray:
+    """The bed under each column as the surface and the energy count it.
+
+    Over an uneven grid bed (BED_GRID_SMOOTHED) the model's bed, the kernel-smoothed zbar(x_i,
+    y_i, h_i) the column feels (tews.core.gridbed2d). The depth is a kernel average: for
+    water of true depth D = level - z_b, d_i ~ level - zbar_i (the laid lattice reads zbar + d
+    = level to 4e-5 m over a 0.2 m bump at spacing 0.05 m), while z_b + d shows the
+    smoothing's offset z_b - zbar as a standing dip or bump at every bend of the bed (-2.8 mm
+    at the conical island's toe at spacing 0.1 m, 10 % of the incident crest at gauge g6; it
+    grows with h). The settled equilibrium is not quite level in either reading: over the
+    bump's top zbar + d = -3.4 mm, z_b + d = +4.9 mm (the pressure weights' beta terms).
+    Otherwise (table beds, slides) the point bed z_b(x_i, y_i, t), as before. Run-up
+    (TransectWriter) stays on the point bed: it is where the water's edge is on the bed.
+    """
     s, n = run.state, run.n
-    return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n]) + s[ig.DEPTH, :n]
+    if run.flags[ig.F_BED] == ig.BED_GRID_SMOOTHED:
+        out = np.empty((4, n))
+        grid_bed_at(run.bed[7], run.bed[8], s[ig.X, :n].copy(), s[ig.Y, :n].copy(),
+                    s[ig.H, :n].copy(), out)
+        return out[0]
+    return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+
+
+def surface(run: Run2D) -> np.ndarray:
+    """eta_i = zb_i + d_i of each column, zb_i from ``column_bed``."""
+    return column_bed(run) + run.state[ig.DEPTH, :run.n]
 
 
 def sample(run: Run2D, x, y) -> np.ndarray:
-    """rows (eta, depth, u, v, area) of the current state at points (NaN where dry).
+    """rows (eta, depth, u, v, area) of the current state at points (NaN where dry); eta is
+    the Shepard average of the columns' zb_j + d_j (zb_j from ``column_bed``).
 
     The particles' wall images (tews.boundaries.walls.build_images, the same the dynamics
     uses) take part, so a point on or near a side has its full kernel support: without them
@@ -395,7 +473,7 @@ def sample(run: Run2D, x, y) -> np.ndarray:
     total = build_images(s[ig.X], s[ig.Y], s[ig.H], n, bounds, is_wall, kappa, tx, ty, src, code)
     src, code = src[:total], code[:total]
     su, sv = image_signs_array(code)
-    zb = bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+    zb = column_bed(run)
     out = np.empty((5, x.size))
     sample_points_2d(run.kernel_id, x, y, tx[:total].copy(), ty[:total].copy(),
                      s[ig.VOL, src], s[ig.DEPTH, src], s[ig.H, src], su * s[ig.U, src],
@@ -404,10 +482,10 @@ def sample(run: Run2D, x, y) -> np.ndarray:
 
 
 def energy(run: Run2D):
-    """(mass, kinetic, potential, momentum x, momentum y)."""
+    """(mass, kinetic, potential, momentum x, momentum y), the bed from ``column_bed`` (over a
+    grid bed the energy the dynamics conserves)."""
     s, n = run.state, run.n
-    zb = bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
-    return ig.energy_2d(s, n, run.config[ig.C_G], zb, RHO)
+    return ig.energy_2d(s, n, run.config[ig.C_G], column_bed(run), RHO)
 
 
 # ------------------------------------------------------------------------- output writers

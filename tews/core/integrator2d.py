@@ -13,10 +13,11 @@ pair forces ``pair_forces``, shared with the benchmark's thin copy in tews.bench
     so that each cell's particles are contiguous in memory;
  3. depth solve (tews.core.depth2d), images copy their parent's depth, h and alpha;
  4. Bonet-Lok matrices if asked (tews.core.momentum2d), identity otherwise;
- 5. bed forces (``bed_forces``: the kernel-smoothed table bed, or a grid bed's point slope)
-    and slide slope, pair forces (tews.core.momentum2d), the walls' guard against fast
-    fronts (tews.boundaries.walls.wall_guard), structures' repulsion
-    (tews.boundaries.structures), whose reaction is the force on each structure.
+ 5. bed forces (``bed_forces``: the bed smoothed by each column's kernel, a table bed's
+    exactly, a grid bed's from its tables) and the slides' smoothed rises, pair forces
+    (tews.core.momentum2d), the walls' guard against fast fronts (tews.boundaries.walls.
+    wall_guard), structures' repulsion (tews.boundaries.structures), whose reaction is the
+    force on each structure.
 The extended arrays grow when the images outnumber their capacity (they are returned).
 
 State: ``state[FIELD, i]`` (rows below) and ``ids[0, i]``, the original particle index.
@@ -36,6 +37,7 @@ from tews.core.bed2d import bed_fields_2d
 from tews.core.cells import G_INVC, cell_grid, cell_reach, counting_sort
 from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
+from tews.core.gridbed2d import smoothed_grid_bed
 from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_smoothed_slides_2d
@@ -58,14 +60,20 @@ STATUS = {
 }
 GROW = 7  # internal: the extended arrays are too small
 
-C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP = range(13)
-N_CONFIG = 13  # C_DAMP: velocity damping per step, only while settling (tews.simulation2d.settle_2d)
+(C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP,
+ C_FIRE, C_FIRE_ALPHA, C_FIRE_POS) = range(16)
+N_CONFIG = 16
+# only while settling (tews.simulation2d.settle_2d), 0 otherwise: C_DAMP, velocity damping per
+# step; C_FIRE, FIRE's starting mixing alpha (``fire_velocities``), with its running alpha and
+# its count of steps since the power was last negative
+FIRE_N_MIN, FIRE_F_ALPHA = 5, 0.99  # FIRE (Bitzek et al. 2006): steps before alpha shrinks, rate
 (F_KERNEL, F_VISC, F_FRICTION, F_CORR, F_SLIDES, F_STRUCT, F_WALL_XLO, F_WALL_XHI, F_WALL_YLO,
  F_WALL_YHI, F_MAXIT, F_BED) = range(12)
 N_FLAGS = 12
 # F_BED: how the static bed acts (tews.simulation2d.bed_mode): none (flat), the kernel-smoothed
-# table bed (flat in y), the point gradient of a grid bed
-BED_FLAT, BED_SMOOTHED, BED_POINT = 0, 1, 2
+# table bed (flat in y), the point gradient of a grid bed (not chosen by bed_mode: kept for
+# comparison), the kernel-smoothed grid bed (tabulated, tews.core.gridbed2d)
+BED_FLAT, BED_SMOOTHED, BED_POINT, BED_GRID_SMOOTHED = 0, 1, 2, 3
 (S_NEWTON_FAIL, S_NEWTON_IT, S_OUT_VOL, S_MIN_DEPTH, S_MAX_SPEED, S_DEPTH_SOLVES, S_IMAGES,
  S_REFLECT, S_H_HELD) = range(9)
 N_STATS = 9
@@ -186,7 +194,7 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
 
 @nb.njit(cache=True)
 def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, dzdh):
+               bed_moments, bed_levels, bed_coef, dzdh):
     """state[AX/AY] = the static bed's acceleration (the pair forces add to it); dzdh[i] = the
     smoothed bed's d zbar/dh at particle i where it has one (dzdh may be of size 0 otherwise).
 
@@ -198,7 +206,13 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
       a_i = -g d zbar/dx; the h-derivative enters the pressure weights (``pressure_weights``).
       Why smoothed: a column's depth is a kernel average, so still water over a kink balances
       the kernel-averaged bed, not the point slope (tests/tews/test_2d_lake_at_rest.py).
-    - BED_POINT (a grid bed): -g grad z_b at the particle (bilinear patch), not smoothed.
+    - BED_GRID_SMOOTHED (a grid bed, the default): the same zbar(x, y, h) of the bilinear
+      grid, mirrored across walls, tabulated per run at levels of h (``bed_levels``,
+      ``bed_coef``) and interpolated (bicubic B-spline in x, y, Catmull-Rom in ln h:
+      tews.core.gridbed2d); a_i = -g grad F(x_i, y_i, h_i) and dzdh_i = dF/dh, the exact
+      derivatives of the interpolant F.
+    - BED_POINT (a grid bed, kept for comparison): -g grad z_b at the particle (bilinear
+      patch), not smoothed, no h-derivative.
     """
     ax = state[AX]
     ay = state[AY]
@@ -211,6 +225,10 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
         ax[:n] = 0.0
         ay[:n] = 0.0
         return
+    if mode == BED_GRID_SMOOTHED:
+        smoothed_grid_bed(bed_levels, bed_coef, state[X], state[Y], state[H], n, ax, ay, dzdh,
+                          g)
+        return
     kappa = 3.0 if flags[F_KERNEL] == 0 else 2.0
     smoothed_bed(bed_x, bed_z, state[X], state[H], n, np.empty(0), ax, dzdh, bed_moments, kappa)
     for i in range(n):
@@ -220,8 +238,10 @@ def bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_
 
 @nb.njit(cache=True, inline="always")
 def uses_pressure_weights(flags):
-    """Whether the bed or a slide has an h-derivative (a smoothed table bed or any slide)."""
-    return flags[F_BED] == BED_SMOOTHED or flags[F_SLIDES] == 1
+    """Whether the bed or a slide has an h-derivative (a smoothed table or grid bed, or any
+    slide)."""
+    return (flags[F_BED] == BED_SMOOTHED or flags[F_BED] == BED_GRID_SMOOTHED
+            or flags[F_SLIDES] == 1)
 
 
 @nb.njit(cache=True)
@@ -252,14 +272,14 @@ def pressure_weights(state, n, dzdh, ext_f, ext_i, total):
 
 @nb.njit(cache=True)
 def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                         bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
-                         slide_buf, t, ext_f, ext_i, total):
+                         bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
+                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total):
     """Step 5's bed part: state[AX/AY] = the bed's and the slides' accelerations (their
     kernel-smoothed rises, tews.sources.landslide2d), and the pressure weights they imply."""
     weighted = uses_pressure_weights(flags)
     dzdh = np.zeros(n if weighted else 0)
     bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, dzdh)
+               bed_moments, bed_levels, bed_coef, dzdh)
     if flags[F_SLIDES] == 1:
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_smoothed_slides_2d(flags[F_KERNEL], slide_buf, slides_y, slide_nodes, state[X],
@@ -270,8 +290,8 @@ def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, gri
 
 @nb.njit(cache=True)
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                  bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf,
-                  boxes, bp, t, ext_f, ext_i, stats, force):
+                  bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+                  motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     """Depth solve and accelerations at the current positions: (status, particle, need)."""
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
@@ -283,8 +303,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     ax = state[AX]
     ay = state[AY]
     bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                         bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s,
-                         slide_buf, t, ext_f, ext_i, total)
+                         bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
+                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
     pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
@@ -297,14 +317,13 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 
 @nb.njit(cache=True)
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-             bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes, bp,
-             t, ext_f,
-             ext_i, stats, force):
+             bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     """``accelerations``, growing the extended arrays as needed: (status, bad, ext_f, ext_i)."""
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                          grid_x, grid_y, grid_z, bed_moments, slides,
-                                          slides_y, slide_nodes, motion_t,
+                                          grid_x, grid_y, grid_z, bed_moments, bed_levels,
+                                          bed_coef, slides, slides_y, slide_nodes, motion_t,
                                           motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                           stats, force)
         if status != GROW:
@@ -419,10 +438,51 @@ def damp_velocities(state, n, damping):
 
 
 @nb.njit(cache=True)
+def fire_velocities(state, n, config):
+    """One FIRE step on the velocities (Bitzek et al. 2006; tews.simulation2d.settle_2d).
+
+    With the power P = sum_i V_i a_i . v_i: if P > 0, v <- (1 - alpha) v + alpha (|v| / |a|) a
+    (norms weighted by V_i, the kinetic-energy metric), and alpha shrinks by FIRE_F_ALPHA per
+    step after FIRE_N_MIN such steps; if P <= 0 the velocities are zeroed and alpha restarts at
+    config[C_FIRE]. The step itself is not changed (CFL). Inertia carries the columns along
+    the soft directions of the energy, where damping makes them crawl: still water over a 2D
+    bump creeps into its equilibrium by vortical rearrangements of the lattice that cost almost
+    no energy (measured: damping 0.05 per step left 1e-5 m/s after 3000 steps, FIRE 1e-8).
+    """
+    p = 0.0
+    vv = 0.0
+    aa = 0.0
+    for i in range(n):
+        m = state[VOL, i]
+        u = state[U, i]
+        v = state[V, i]
+        ax = state[AX, i]
+        ay = state[AY, i]
+        p += m * (ax * u + ay * v)
+        vv += m * (u * u + v * v)
+        aa += m * (ax * ax + ay * ay)
+    if p > 0.0 and aa > 0.0:
+        alpha = config[C_FIRE_ALPHA]
+        keep = 1.0 - alpha
+        mix = alpha * math.sqrt(vv / aa)
+        for i in range(n):
+            state[U, i] = keep * state[U, i] + mix * state[AX, i]
+            state[V, i] = keep * state[V, i] + mix * state[AY, i]
+        config[C_FIRE_POS] += 1.0
+        if config[C_FIRE_POS] > FIRE_N_MIN:
+            config[C_FIRE_ALPHA] = alpha * FIRE_F_ALPHA
+    else:
+        for i in range(n):
+            state[U, i] = 0.0
+            state[V, i] = 0.0
+        config[C_FIRE_ALPHA] = config[C_FIRE]
+        config[C_FIRE_POS] = 0.0
+
+
+@nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-               bed_moments, slides, slides_y, slide_nodes, motion_t, motion_s, slide_buf, boxes,
-               bp, t, t_end, ext_f,
-               ext_i, stats, force, impulse):
+               bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
+               motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse):
     """Step from t to t_end (the last step lands on t_end); state[AX/AY] must hold a(t).
 
     ``impulse[s] += integral of force[s] dt`` (trapezoid over the steps).
@@ -458,10 +518,10 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
-                                             grid_x, grid_y, grid_z, bed_moments, slides,
-                                             slides_y, slide_nodes, motion_t, motion_s,
-                                             slide_buf, boxes,
-                                             bp, t, ext_f, ext_i, stats, force)
+                                             grid_x, grid_y, grid_z, bed_moments, bed_levels,
+                                             bed_coef, slides, slides_y, slide_nodes, motion_t,
+                                             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
+                                             stats, force)
         if status != 0:
             return t, n, steps, status, bad, ext_f, ext_i
         for s in range(ns):
@@ -472,6 +532,8 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
         if config[C_DAMP] > 0.0:
             damp_velocities(state, n, config[C_DAMP])
+        if config[C_FIRE] > 0.0:
+            fire_velocities(state, n, config)
         for i in range(n):
             s2 = math.hypot(state[U, i], state[V, i])
             if not math.isfinite(s2):
