@@ -302,7 +302,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
       into vortical rearrangements of the lattice that cost almost no energy; damping makes
       them crawl (measured on a 0.2 m 2D Gaussian bump, spacing 0.05 m, quintic 1.3: largest
       speed 1.5e-6 m/s after 3000 steps of damping 0.05 in mid-basin, 1.1e-5 m/s where the
-      bump meets a wall, never converged), FIRE converges in 1500-2500 steps;
+      bump meets a wall, never converged), FIRE converges in about 2000 steps;
     - ``"damped"``: v <- (1 - damping) v after each step (the 1D settle's way).
 
     Then t, the step count, the statistics and the velocities are reset. Converged when the
@@ -310,12 +310,19 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     1e-8 g (FIRE zeroes the velocities now and then: the speed alone could stop it anywhere;
     under damping the speed is the acceleration times dt / damping); after
     ``max_steps`` without, the laid state is restored and the result says
-    ``settle_converged = 0``. Only for still water (tews.simulation.is_still_water) with
-    ``numerics.settle``.
+    ``settle_converged = 0``; so too if a FIRE step leaves the state invalid (``settle_failure``
+    says why; with damping such an error is raised, as before). Only for still water
+    (tews.simulation.is_still_water) with ``numerics.settle``.
 
-    Not converging (measured): a square lattice that is unstable for the scenario's kernel
-    and h_factor (wendland 1.3: it drifts toward another arrangement), and, with damping, a 2D
-    slide (0.017 m/s left after 3000 steps on enet-grilli at 0.04 m).
+    Measured (spacing 0.05 m, quintic 1.3, 3000 steps at most): FIRE converged where damping
+    did too (the table lakes of tests/tews/test_2d_lake_at_rest.py, in 300-500 steps instead
+    of 500-2200) and where damping did not (the 2D grid bumps of tests/tews/test_2d_grid_bed.py
+    in about 2000 steps; a plane beach 1:6.7 with its shoreline, table or grid, in 500-600).
+    Neither converges on: a square lattice that is unstable for the scenario's kernel and
+    h_factor (wendland 1.3: it drifts toward another arrangement); enet-grilli at 0.04 m
+    with quintic 1.3 (damping left 0.017 m/s, FIRE 0.15 m/s); a small 2D bump on that beach
+    (damping 5e-4 m/s at the bump, creeping; FIRE ran the shoreline's thin columns to 0.1-0.3
+    m/s). The laid state is then the start either way.
     """
     if method not in ("fire", "damped"):
         raise ValueError(f"settle_2d: method must be 'fire' or 'damped', not {method!r}")
@@ -325,7 +332,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
         # at rest already (a flat bed without structures: the lattice is normalised for it)
         return {"settle_steps": 0, "settle_time_s": time.perf_counter() - t0,
                 "settle_final_speed": 0.0, "settle_final_acceleration": 0.0,
-                "settle_converged": True}
+                "settle_converged": True, "settle_failure": ""}
     laid = run.state[:, :run.n].copy(), run.ids[:, :run.n].copy(), run.n
     slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
     if method == "fire":
@@ -343,9 +350,18 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     def at_rest():  # FIRE zeroes the velocities at times: its speed alone says too little
         return speed < 1e-7 * speed_scale and (method != "fire" or acc < 1e-8 * g)
 
+    failure = ""
     try:
         while steps < max_steps:
-            advance(run, run.t + chunk * dt_probe)
+            try:
+                advance(run, run.t + chunk * dt_probe)
+            except SimulationError as exc:
+                if method != "fire":
+                    raise
+                # FIRE's nearly undamped motion can run a shoreline away where damping held
+                # it: give up on settling, not on the run (the laid state is restored below)
+                failure = exc.what
+                break
             steps = run.steps
             s = run.state
             speed = float(np.hypot(s[ig.U, :run.n], s[ig.V, :run.n]).max())
@@ -355,7 +371,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     finally:
         run.slides = slides
         run.config[[ig.C_DAMP, ig.C_FIRE, ig.C_FIRE_ALPHA, ig.C_FIRE_POS]] = 0.0
-    converged = at_rest()
+    converged = not failure and at_rest()
     if not converged:
         # no equilibrium found (an unstable lattice, a force that is no gradient): the laid
         # state is the better start (measured on enet-grilli: the unfinished settle's state
@@ -374,7 +390,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
             "settle_final_speed": speed, "settle_final_acceleration": acc,
-            "settle_converged": converged}
+            "settle_converged": converged, "settle_failure": failure}
 
 
 def _update_slide_buf(run: Run2D) -> None:

@@ -200,3 +200,27 @@ def test_still_water_over_a_2d_grid_bump_stays_at_rest(bump):
     deta = float(np.abs(s2.surface(run) - eta0).max())
     assert vmax < 1e-5, vmax
     assert deta < 1e-4, deta
+
+
+def test_still_water_on_a_plane_grid_beach_with_its_shoreline_stays_at_rest():
+    """A 1:6.7 beach as a grid bed, its shoreline at x = 3.33 m (the thin columns laid there
+    have h down to 0.5 h0): FIRE settles it in about 500 steps, where 3000 damped steps left
+    1.6e-6 m/s and the laid state ran 0.06 m/s at the shoreline. Bounds as above (measured
+    4e-8 m/s over 5 s)."""
+    gx = np.round(np.linspace(0.0, 4.0, 201), 9)
+    gy = np.round(np.linspace(0.0, 1.0, 51), 9)
+    sc = lake(AT_WALL)
+    sc["bed"] = {"kind": "grid", "x": gx.tolist(), "y": gy.tolist(),
+                 "z": np.tile(np.round(-0.5 + 0.15 * gx, 12), (gy.size, 1)).tolist()}
+    sc["domain"]["y"] = [0.0, 1.0]
+    run = s2.build_run_2d(Scenario.model_validate(sc))
+    s2.accelerations(run)
+    settled = s2.settle_2d(run)
+    assert settled["settle_converged"], settled
+    eta0 = s2.surface(run).copy()
+    vmax = 0.0
+    for t in (1.0, 2.0, 3.0, 4.0, 5.0):
+        s2.advance(run, t)
+        vmax = max(vmax, float(np.hypot(run.state[ig.U, :run.n], run.state[ig.V, :run.n]).max()))
+    assert vmax < 1e-5, vmax
+    assert float(np.abs(s2.surface(run) - eta0).max()) < 1e-4

@@ -3,9 +3,10 @@
 The bed the columns see is the bed smoothed by the 2D kernel (tews.core.integrator2d.
 bed_forces, via the kernel's marginal), mirrored across x walls, and still water is settled
 before t = 0 (tews.simulation2d.settle_2d). Measured before either (quintic, spacing 0.05 m,
-5 s): a Gaussian ridge 7.2e-3 m/s, a ramp with two slope kinks 6.6e-3 m/s; after: 4e-8 and
-1e-6 m/s. Bounds: largest speed 1e-5 m/s over 5 s (the 1D lake's bound is 1e-3 m/s over
-20 s), surface change 1e-4 m.
+5 s): a Gaussian ridge 7.2e-3 m/s, a ramp with two slope kinks 6.6e-3 m/s; after, with the
+damped settle: 4e-8 and 1e-6 m/s; with FIRE (the settle's default since): 6e-11 and 2e-8
+m/s (the cut slope 2e-8). Bounds: largest speed 1e-5 m/s over 5 s (the 1D lake's bound is
+1e-3 m/s over 20 s), surface change 1e-4 m.
 """
 import math
 
