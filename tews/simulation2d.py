@@ -33,7 +33,8 @@ unstable, and ``resume_2d(path)`` (``tews run --resume``), bitwise equal to the 
 run; what the loop carries from stop to stop is listed at "checkpoints" below.
 Still water (tews.simulation.is_still_water) is settled before t = 0 as in 1D
 (``settle_2d``, switched by ``numerics.settle``): over an uneven bed the laid lattice is not
-exactly the discrete equilibrium; damped steps find it. On a flat bed it is one evaluation.
+exactly the discrete equilibrium; FIRE steps find it (damped steps too slowly over a 2D bed).
+On a flat bed it is one evaluation.
 At rest only where the square lattice is stable for the kernel and h_factor: elsewhere
 round-off grows in still water (tews.setup2d, "Still water on the square lattice").
 """

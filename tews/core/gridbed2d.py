@@ -42,11 +42,17 @@ interpolates the table (``grid_bed_point``, jitted):
   interpolant, bilinear or linear in ln h, has kinks, and in still water every column sits at
   h = h0, a level: a kink in the energy there has no balance.)
 
-Memory: per level about (spacing NODES_PER_H / max(h_k, h0))^2 ... nodes per unit area; with
-h_factor f and particle spacing s, (4 / f)^2 (h0 / max(h_k, h0))^2 nodes per particle per level
-(9.5 at f = 1.3 for the levels at and below h0, a quarter of that at 2 h0), about 38 for the
-whole set of levels, float64: ~300 bytes per particle of wet domain, plus the pads
-(``table_bytes``).
+Accuracy (a 0.2 m bump of width 0.3 m, quintic, h0 = 0.065 m, against a direct convolution,
+tests/tews/test_2d_grid_bed.py): zbar within 1e-5 m on a level, 1e-4 m between levels (2e-4 m
+at 7 h0); grad zbar within 6e-4 (9e-4 at 7 h0; slopes up to 0.43); d zbar/dh within 6 %
+(Catmull-Rom's derivative across a factor sqrt 2 of h). A biquadratic spline (C1, its force
+only C0) was 1.7x cheaper and did not settle (1e-4 m/s left after 3000 FIRE steps).
+
+Memory: with h_factor f, (4 / f)^2 (h0 / max(h_k, h0))^2 nodes per lattice cell per level (9.5
+at f = 1.3 for each level at or below h0, a quarter of that at 2 h0), about 38 for the whole
+set, 4 bytes each: ~160 bytes per lattice cell of the domain with the pads (``table_bytes``;
+conical-island 8.7 MB at 0.05 m, thacker-2d 1.1 MB). Cost: ~140 ns per particle per
+evaluation on one core (the point slope: 20 ns).
 """
 from __future__ import annotations
 

@@ -6,9 +6,10 @@ From the Lagrangian L = sum_i m_i (|v_i|^2 / 2 - g zbar_b(x_i, h_i) - g d_i / 2)
               - sum_j V_j Pi_ij grad_i W_ij(h_ij)  - g grad zbar_b(x_i, h_i, t)
 
 with the pressure weight w_i = (1 + 2 beta_i) / alpha_i: beta_i is the smoothed bed's
-h-derivative term (tews.core.integrator2d.bed_forces; 0 on a flat or grid bed, where
-w_i = 1 / alpha_i). zbar_b is the kernel-smoothed bed for a table bed, the point bed for a
-grid bed; slides add their centred-difference slope (tews.sources.landslide2d).
+h-derivative term (tews.core.integrator2d.bed_forces; 0 on a flat bed, where
+w_i = 1 / alpha_i). zbar_b is the kernel-smoothed bed: exact for a table bed, interpolated
+from per-run tables for a grid bed (tews.core.gridbed2d); slides add their kernel-smoothed
+rise (tews.sources.landslide2d).
 
 with grad_i W_ij(h) = dW/dr(r_ij, h) x_ij / r_ij, x_ij = x_i - x_j. L_i is the 2 x 2 Bonet & Lok
 (1999) matrix (identity when the switch is off). Since grad_j W_ij = -grad_i W_ij, the pair
