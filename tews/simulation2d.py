@@ -302,7 +302,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
       power turns negative. Over a 2D bed (not uniform in y) the last of the residual goes
       into vortical rearrangements of the lattice that cost almost no energy; damping makes
       them crawl (measured on a 0.2 m 2D Gaussian bump, spacing 0.05 m, quintic 1.3: largest
-      speed 1.5e-6 m/s after 3000 steps of damping 0.05 in mid-basin, 1.1e-5 m/s where the
+      speed 1.4e-6 m/s after 3000 steps of damping 0.05 in mid-basin, 1.1e-5 m/s where the
       bump meets a wall, never converged), FIRE converges in about 2000 steps;
     - ``"damped"``: v <- (1 - damping) v after each step (the 1D settle's way).
 

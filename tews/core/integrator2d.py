@@ -447,7 +447,11 @@ def fire_velocities(state, n, config):
     config[C_FIRE]. The step itself is not changed (CFL). Inertia carries the columns along
     the soft directions of the energy, where damping makes them crawl: still water over a 2D
     bump creeps into its equilibrium by vortical rearrangements of the lattice that cost almost
-    no energy (measured: damping 0.05 per step left 1e-5 m/s after 3000 steps, FIRE 1e-8).
+    no energy (measured where a 2D bump meets a wall: damping 0.05 per step left 1.1e-5 m/s
+    after 3000 steps; FIRE converged in 2000, to 1.7e-7 m/s). Nearly undamped as alpha
+    shrinks, it can also let a shoreline's thin columns run away when the rest converges
+    slowly (a small 2D bump on a plane beach: 0.1-0.3 m/s at the shoreline; damping held them
+    but crawled at the bump); settle_2d then keeps the laid state.
     """
     p = 0.0
     vv = 0.0
