@@ -417,6 +417,20 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
             "settle_converged": converged, "settle_failure": failure}
 
 
+def rest_drift(run: Run2D, t_end: float, every: float = 1.0) -> tuple[float, float]:
+    """(largest particle speed sampled every ``every`` s, largest surface change) from now to
+    ``t_end``: how far still water strays from rest (the lake-at-rest checks)."""
+    eta0 = surface(run).copy()
+    vmax = 0.0
+    t = run.t
+    while t < t_end - 1e-12:
+        t = min(t + every, t_end)
+        advance(run, t)
+        n = run.n
+        vmax = max(vmax, float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max()))
+    return vmax, float(np.abs(surface(run) - eta0).max())
+
+
 def _update_slide_buf(run: Run2D) -> None:
     if run.slides.shape[0]:
         slide_state(run.slides, run.motion_t, run.motion_s, run.bed[1], run.bed[2], run.t,

@@ -190,14 +190,9 @@ def test_still_water_over_a_2d_grid_bump_stays_at_rest(bump):
     s2.accelerations(run)
     settled = s2.settle_2d(run)
     assert settled["settle_converged"], settled
-    eta0 = s2.surface(run).copy()
+    eta0 = s2.surface(run)
     assert np.abs(eta0).max() < 5e-3, np.abs(eta0).max()
-    vmax = 0.0
-    for t in (1.0, 2.0, 3.0, 4.0, 5.0):
-        s2.advance(run, t)
-        n = run.n
-        vmax = max(vmax, float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max()))
-    deta = float(np.abs(s2.surface(run) - eta0).max())
+    vmax, deta = s2.rest_drift(run, 5.0)
     assert vmax < 1e-5, vmax
     assert deta < 1e-4, deta
 
@@ -217,10 +212,6 @@ def test_still_water_on_a_plane_grid_beach_with_its_shoreline_stays_at_rest():
     s2.accelerations(run)
     settled = s2.settle_2d(run)
     assert settled["settle_converged"], settled
-    eta0 = s2.surface(run).copy()
-    vmax = 0.0
-    for t in (1.0, 2.0, 3.0, 4.0, 5.0):
-        s2.advance(run, t)
-        vmax = max(vmax, float(np.hypot(run.state[ig.U, :run.n], run.state[ig.V, :run.n]).max()))
+    vmax, deta = s2.rest_drift(run, 5.0)
     assert vmax < 1e-5, vmax
-    assert float(np.abs(s2.surface(run) - eta0).max()) < 1e-4
+    assert deta < 1e-4, deta

@@ -86,13 +86,7 @@ def test_still_water_over_an_uneven_table_bed_stays_at_rest(bed):
     s2.accelerations(run)
     settled = s2.settle_2d(run)
     assert settled["settle_converged"], settled
-    eta0 = s2.surface(run).copy()
-    vmax = 0.0
-    for t in (1.0, 2.0, 3.0, 4.0, 5.0):
-        s2.advance(run, t)
-        n = run.n
-        vmax = max(vmax, float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max()))
-    deta = float(np.abs(s2.surface(run) - eta0).max())
+    vmax, deta = s2.rest_drift(run, 5.0)
     assert vmax < 1e-5, vmax
     assert deta < 1e-4, deta
 
