@@ -54,6 +54,7 @@ import xarray as xr
 import tews
 from tews.boundaries.structures import pack_structures
 from tews.core import integrator2d as ig
+from tews.core.bed import smoothed_bed
 from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
 from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
@@ -126,14 +127,14 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     state[ig.H] = np.minimum(parts.h_const / np.sqrt(parts.depth0), parts.h_max)
     state[ig.ALPHA] = 1.0
     ids = np.arange(n, dtype=np.int64).reshape(1, n)
-    bed = bed_arrays_run(scenario, num.h_factor * float(np.min(parts.spacing)),
+    h0 = num.h_factor * float(np.min(parts.spacing))  # the finest particles' smoothing length
+    bed = bed_arrays_run(scenario, h0,
                          float(np.max(parts.h_max)))
     slides, mt, ms = pack_slides(scenario, bed[1], bed[2])
     slide_buf = np.zeros((max(slides.shape[0], 1), 5))
     slides_y, slide_nodes = pack_slides_y(scenario), np.zeros(0)
     if slides.shape[0]:
         slide_state(slides, mt, ms, bed[1], bed[2], 0.0, slide_buf)
-        h0 = num.h_factor * float(np.min(parts.spacing))
         slides_y, slide_nodes = slide_nodes_2d(slides_y, slide_buf, h0)
     visc = phys.viscosity
     config = np.zeros(ig.N_CONFIG)
@@ -301,7 +302,6 @@ STALL_CHUNKS = 10
 
 def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str = "fire",
               alpha: float = 0.1, damping: float = 0.05) -> dict:
-
     """Settle still water into the discrete equilibrium before t = 0 (the 1D settle,
     tews.simulation.settle, in 2D).
 
@@ -461,16 +461,28 @@ def column_bed(run: Run2D) -> np.ndarray:
     at the conical island's toe at spacing 0.1 m, 10 % of the incident crest at gauge g6; it
     grows with h). The settled equilibrium is not quite level in either reading: over the
     bump's top zbar + d = -3.4 mm, z_b + d = +4.9 mm (the pressure weights' beta terms).
-    Otherwise (table beds, slides) the point bed z_b(x_i, y_i, t), as before. Run-up
+    The same for an uneven table bed (BED_SMOOTHED, exactly: tews.core.bed.smoothed_bed with
+    the marginal moments). Slides add their point rise; a flat bed is its level. Run-up
     (TransectWriter) stays on the point bed: it is where the water's edge is on the bed.
     """
     s, n = run.state, run.n
-    if run.flags[ig.F_BED] == ig.BED_GRID_SMOOTHED:
+    mode = run.flags[ig.F_BED]
+    if mode == ig.BED_GRID_SMOOTHED:
         out = np.empty((4, n))
         grid_bed_at(run.bed[7], run.bed[8], s[ig.X, :n].copy(), s[ig.Y, :n].copy(),
                     s[ig.H, :n].copy(), out)
-        return out[0]
-    return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+        zb = out[0]
+    elif mode == ig.BED_SMOOTHED:
+        zb = np.empty(n)
+        smoothed_bed(run.bed[1], run.bed[2], s[ig.X, :n].copy(), s[ig.H, :n].copy(), n, zb,
+                     np.empty(0), np.empty(0), run.bed[6], 3.0 if run.kernel_id == 0 else 2.0)
+    else:
+        return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+    if run.slides.shape[0]:  # slides: their point rise, as bed_at_points adds it
+        _update_slide_buf(run)
+        add_slide_rises_2d(run.slide_buf, run.slides_y, s[ig.X, :n].copy(),
+                           s[ig.Y, :n].copy(), n, zb)
+    return zb
 
 
 def surface(run: Run2D) -> np.ndarray:
@@ -784,7 +796,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                 settled = settle_2d(run)
             except SimulationError as exc:
                 raise SimulationError(f"{exc.what} (while settling the initial still water, "
-                                      f"{exc.step} damped steps before t = 0)", 0.0, 0,
+                                      f"{exc.step} settling steps before t = 0)", 0.0, 0,
                                       exc.particle, exc.position) from None
     times = _output_times(scenario)
     outputs = scenario.outputs

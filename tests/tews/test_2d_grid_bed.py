@@ -18,6 +18,7 @@ from tews import simulation2d as s2
 from tews.core import gridbed2d as gb
 from tews.core import integrator2d as ig
 from tews.scenario import Scenario
+from tests.tews.test_2d_lake_at_rest import settle_and_check_rest
 
 SPACING, H_FACTOR = 0.05, 1.3
 H0 = SPACING * H_FACTOR
@@ -187,14 +188,7 @@ def test_still_water_over_a_2d_grid_bump_stays_at_rest(bump):
     (z_b + d reads +4.9 mm there); the laid lattice, before settling, reads zbar + d = level
     to 4e-5 m (3e-4 m by a wall). Bound 5e-3 m."""
     run = s2.build_run_2d(Scenario.model_validate(lake(bump)))
-    s2.accelerations(run)
-    settled = s2.settle_2d(run)
-    assert settled["settle_converged"], settled
-    eta0 = s2.surface(run)
-    assert np.abs(eta0).max() < 5e-3, np.abs(eta0).max()
-    vmax, deta = s2.rest_drift(run, 5.0)
-    assert vmax < 1e-5, vmax
-    assert deta < 1e-4, deta
+    settle_and_check_rest(run, level_within=5e-3)
 
 
 def test_still_water_on_a_plane_grid_beach_with_its_shoreline_stays_at_rest():
@@ -209,9 +203,4 @@ def test_still_water_on_a_plane_grid_beach_with_its_shoreline_stays_at_rest():
                  "z": np.tile(np.round(-0.5 + 0.15 * gx, 12), (gy.size, 1)).tolist()}
     sc["domain"]["y"] = [0.0, 1.0]
     run = s2.build_run_2d(Scenario.model_validate(sc))
-    s2.accelerations(run)
-    settled = s2.settle_2d(run)
-    assert settled["settle_converged"], settled
-    vmax, deta = s2.rest_drift(run, 5.0)
-    assert vmax < 1e-5, vmax
-    assert deta < 1e-4, deta
+    settle_and_check_rest(run)

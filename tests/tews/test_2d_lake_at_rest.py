@@ -78,17 +78,28 @@ def test_the_smoothed_table_bed_equals_a_direct_2d_convolution():
         assert abs(gx[k] - dd) < 1e-3
 
 
+def settle_and_check_rest(run, seconds: float = 5.0, max_speed: float = 1e-5,
+                          max_surface_change: float = 1e-4, level_within: float | None = None):
+    """Settle a built run (settle_2d must converge; with ``level_within``, the settled surface
+    must be within it of the level 0), then hold it to the module's bounds over ``seconds``:
+    largest speed and surface change. Returns (vmax, deta)."""
+    s2.accelerations(run)
+    settled = s2.settle_2d(run)
+    assert settled["settle_converged"], settled
+    if level_within is not None:
+        assert np.abs(s2.surface(run)).max() < level_within, np.abs(s2.surface(run)).max()
+    vmax, deta = s2.rest_drift(run, seconds)
+    assert vmax < max_speed, vmax
+    assert deta < max_surface_change, deta
+    return vmax, deta
+
+
 @pytest.mark.parametrize("bed", [RIDGE, RAMP, CUT_SLOPE], ids=["ridge", "ramp", "cut-slope"])
 def test_still_water_over_an_uneven_table_bed_stays_at_rest(bed):
     sc = Scenario.model_validate(lake(bed))
     run = s2.build_run_2d(sc)
     assert run.flags[ig.F_BED] == ig.BED_SMOOTHED
-    s2.accelerations(run)
-    settled = s2.settle_2d(run)
-    assert settled["settle_converged"], settled
-    vmax, deta = s2.rest_drift(run, 5.0)
-    assert vmax < 1e-5, vmax
-    assert deta < 1e-4, deta
+    settle_and_check_rest(run)
 
 
 def test_without_settling_the_laid_lattice_moves_and_the_result_says_if_it_settled():

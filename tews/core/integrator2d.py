@@ -175,14 +175,14 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats):
 def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start):
     """Step 5's pair forces, added into state[AX/AY]; state[RATE] = Dd/Dt. Without the
     correction pair_forces_2d does not read E00..E11 (L = I). The pressure weights are
-    ext_f[EPW] where bed_forces wrote them (a smoothed bed), else 1 / alpha itself."""
+    ext_f[EPW] where pressure_weights wrote them (a smoothed bed or a slide), else 1 / alpha
+    itself."""
     kind = flags[F_KERNEL]
     kappa = 3.0 if kind == 0 else 2.0
     cell_hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
     cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, meta[G_INVC], cell_hmax, ring, dil)
-    # the pressure weights: written by bed_forces for a smoothed bed, else 1 / alpha itself
     weights = ext_f[EPW] if uses_pressure_weights(flags) else ext_f[EIA]
     pair_forces_2d(kind, config[C_G], config[C_VA], config[C_VE], flags[F_VISC] == 1,
                    flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
