@@ -38,6 +38,13 @@ if "OMP_WAIT_POLICY" not in _os.environ and "GOMP_SPINCOUNT" not in _os.environ:
         _THREAD_WAIT = "passive"
 
 
+# Numba's cache, keyed by the jitted sources (tews/_cache.py: a cached kernel must not outlive
+# a module it inlined). Before the solver modules are imported, so their kernels see it.
+from tews import _cache  # noqa: E402
+
+NUMBA_CACHE = _cache.configure(__version__)
+
+
 def thread_wait_policy() -> str:
     """How the solver's threads wait between parallel regions: 'spin', 'passive' or 'user'."""
     return _THREAD_WAIT

@@ -86,7 +86,6 @@ prediction is ``quick_estimate``'s (one twin for the three presets), in 1D and 2
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -517,18 +516,13 @@ def _tews_version() -> str:
 def source_hash() -> str:
     """A hash of the solver's sources (tews/core, simulation, setup, boundaries, sources) and
     of this module (the probes): a cached calibration is measured again when any changes."""
+    from tews._cache import digest
+
     root = Path(__file__).resolve().parent
     files = sorted([*root.glob("core/*.py"), *root.glob("boundaries/*.py"),
                     *root.glob("sources/*.py"), *root.glob("simulation*.py"),
                     *root.glob("setup*.py"), root / "estimate.py"])
-    h = hashlib.sha1()
-    for f in files:
-        try:
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
-        except OSError:
-            pass
-    return h.hexdigest()[:16]
+    return digest(str(root), [str(f) for f in files])
 
 
 def _cache_file() -> Path:

@@ -74,6 +74,35 @@ def test_results_independent_of_thread_count():
     assert np.max(np.abs(a[rows] - b[rows]) / scale) <= 1e-13
 
 
+def test_results_independent_of_thread_count_with_parallel_step_loops():
+    """From tews.core.cells.PARALLEL_LOOPS particles up the step's own loops (kick, drift,
+    checks, next CFL step, image copies, the wall guard, the pair buffers' sum) run in parallel
+    chunks: a walled wet dam break (its water on all four walls, images everywhere, the
+    correction on) of about 30k particles, 1 vs 2 threads, bit for bit."""
+    from tews.bench.speed2d import throughput_scenario_2d
+    from tews.core.cells import PARALLEL_LOOPS
+
+    raw = throughput_scenario_2d(30_000, 6)
+    raw["numerics"].update(dt=None, cfl=0.25, gradient_correction=True)
+    scenario = load_scenario(raw)
+    before = numba.get_num_threads()
+    states = []
+    try:
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            run = build_run_2d(scenario)
+            assert run.n >= PARALLEL_LOOPS
+            accelerations(run)
+            advance(run, scenario.duration)
+            states.append((run.state[:, :run.n].copy(), run.steps, run.stats.copy()))
+    finally:
+        numba.set_num_threads(before)
+    (a, steps_a, stats_a), (b, steps_b, stats_b) = states
+    assert steps_a == steps_b >= 3
+    assert np.array_equal(a, b)
+    assert np.array_equal(stats_a, stats_b)
+
+
 def test_walls_and_structure_stay_watertight_in_the_dam_break():
     """A dam break on a column at coarse resolution: the run completes (a particle inside the
     column stops it with status 6), every particle stays inside the tank, mass is kept, and the

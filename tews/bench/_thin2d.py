@@ -9,18 +9,15 @@ benchmark checks the thin run ends bitwise in the shipped run's state.
 """
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 
 from tews.boundaries.walls import wall_guard
 from tews.core import integrator2d as ig
-from tews.core.friction import manning_friction_2d
 
 from tews.core.integrator2d import (  # the shipped 2D step's slot layout
-    AX, AY, C_CFL, C_DT, C_G, C_MANNING, C_XLO, C_YHI, DEPTH, F_FRICTION, F_SLIDES,
-    F_WALL_XLO, F_WALL_YHI, H, S_MAX_SPEED, U, V, X, Y)
+    AX, AY, C_CFL, C_DT, C_G, C_XLO, C_YHI, F_WALL_XLO, F_WALL_YHI, H, S_MAX_SPEED, U, V, X,
+    Y)
 GROW = ig.GROW
 
 
@@ -73,23 +70,24 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))
     ns = force.shape[0]
+    bounds = config[C_XLO:C_YHI + 1]
+    next_dt = ig.cfl_step_2d(state, n, g, config[C_CFL]) if config[C_DT] <= 0.0 else 0.0
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
         else:
-            dt = ig.cfl_step_2d(state, n, g, config[C_CFL])
+            dt = next_dt
             if dt < 1e-12:
                 return t, n, steps, 4, -1, ext_f, ext_i
         if t + dt > t_end - eps_t:
             dt = t_end - t
-        ig._kick_drift(state, n, dt)
-        for i in range(n):
-            if not (math.isfinite(state[X, i]) and math.isfinite(state[Y, i])):
-                return t, n, steps, 1, i, ext_f, ext_i
-        n, status, bad = ig._check_sides(state, ids, n, config, flags, stats)
-        if status != 0:
-            return t, n, steps, status, bad, ext_f, ext_i
-        ig._guess(state, n, dt)
+        bad, outside = ig.drift_step(state, n, dt, bounds)
+        if bad >= 0:
+            return t, n, steps, 1, bad, ext_f, ext_i
+        if outside:
+            n, status, bad = ig._check_sides(state, ids, n, config, flags, stats)
+            if status != 0:
+                return t, n, steps, status, bad, ext_f, ext_i
         t += dt
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
@@ -104,18 +102,10 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
-        ig._kick(state, n, dt)
-        if flags[F_FRICTION] == 1:
-            manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
-        if config[ig.C_DAMP] > 0.0:
-            ig.damp_velocities(state, n, config[ig.C_DAMP])
-        if config[ig.C_FIRE] > 0.0:
-            ig.fire_velocities(state, n, config)
-        for i in range(n):
-            s2 = math.hypot(state[U, i], state[V, i])
-            if not math.isfinite(s2):
-                return t, n, steps, 1, i, ext_f, ext_i
-            if s2 > stats[S_MAX_SPEED]:
-                stats[S_MAX_SPEED] = s2
+        bad, top, next_dt = ig.close_step(state, n, dt, config, flags)
+        if bad >= 0:
+            return t, n, steps, 1, bad, ext_f, ext_i
+        if top > stats[S_MAX_SPEED]:
+            stats[S_MAX_SPEED] = top
         steps += 1
     return t, n, steps, 0, -1, ext_f, ext_i

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numba as nb
 
+from tews.core.cells import PARALLEL_LOOPS, STEP_CHUNKS, chunk_span
+
 MARGIN = 1.2
 SIDE_XLO, SIDE_XHI, SIDE_YLO, SIDE_YHI = range(4)
 
@@ -131,6 +133,22 @@ def image_signs_array(code):
 
 @nb.njit(cache=True)
 def wall_guard(x, y, u, v, h, n, bounds, is_wall, ax, ay):
+    """``wall_guard_range`` over all n particles (in parallel from PARALLEL_LOOPS up)."""
+    if n >= PARALLEL_LOOPS:
+        _wall_guard_chunks(x, y, u, v, h, n, bounds, is_wall, ax, ay)
+    else:
+        wall_guard_range(x, y, u, v, h, 0, n, bounds, is_wall, ax, ay)
+
+
+@nb.njit(cache=True, parallel=True)
+def _wall_guard_chunks(x, y, u, v, h, n, bounds, is_wall, ax, ay):
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, n, STEP_CHUNKS)
+        wall_guard_range(x, y, u, v, h, lo, hi, bounds, is_wall, ax, ay)
+
+
+@nb.njit(cache=True, inline="always")
+def wall_guard_range(x, y, u, v, h, lo, hi, bounds, is_wall, ax, ay):
     """ax, ay += the push that keeps fast thin fronts from running through a wall.
 
     The images alone hold water at rest (their depth gradient balances the pressure), but a
@@ -145,10 +163,11 @@ def wall_guard(x, y, u, v, h, n, bounds, is_wall, ax, ay):
     the range, (8/3) u_n^2, exceeds u_n^2 / 2. It is zero for water at rest or moving along
     the wall, so still water and the images' hydrostatics are untouched; it is dissipative
     (it does not push a particle moving away), as the impact of a bore is.
+    Particles lo .. hi - 1.
     """
-    for i in range(n):
-        hi = h[i]
-        r = 2.0 * hi
+    for i in range(lo, hi):
+        hi_ = h[i]
+        r = 2.0 * hi_
         for side in range(4):
             if is_wall[side] == 0:
                 continue
@@ -166,6 +185,6 @@ def wall_guard(x, y, u, v, h, n, bounds, is_wall, ax, ay):
             if un <= 0.0:
                 continue
             q = max(dist / r, 0.01)
-            a = un * un / hi * (1.0 - q) / q ** 0.5
+            a = un * un / hi_ * (1.0 - q) / q ** 0.5
             ax[i] += a * nx_
             ay[i] += a * ny_

@@ -55,12 +55,30 @@ CELL_DIVISIONS = 2.0  # cells per support radius (see above)
 # on any number of threads; a few per thread for balance.
 N_CHUNKS = 4
 
+# The O(n) loops around them (the step's kick, drift, first guess and checks, the copies into
+# the extended arrays, the chunk buffers' sum) are cut into STEP_CHUNKS chunks and run in
+# parallel only from PARALLEL_LOOPS points up: waking the threads costs 5-170 us per parallel
+# region (tews.thread_wait_policy), more than all of these loops take at a few thousand points
+# (the dam break on the column, 3,800 points with images: about 40 us a step together), while
+# at 100k particles they were about 5 ms of a 55 ms step on one thread, serial work that
+# capped two threads' speed-up. Their reductions (first bad particle, largest speed, smallest
+# step, sums in chunk order) are exact or fixed in order: results do not depend on the chunks
+# or the threads.
+PARALLEL_LOOPS = 20_000
+STEP_CHUNKS = 16
+
 
 @nb.njit(cache=True, inline="always")
 def chunk_bounds(chunk, total):
     """The sorted slots lo .. hi - 1 of chunk ``chunk`` (of N_CHUNKS) of ``total``."""
-    per = (total + N_CHUNKS - 1) // N_CHUNKS
-    return chunk * per, min((chunk + 1) * per, total)
+    return chunk_span(chunk, total, N_CHUNKS)
+
+
+@nb.njit(cache=True, inline="always")
+def chunk_span(chunk, total, chunks):
+    """Items lo .. hi - 1 of chunk ``chunk`` when ``total`` items are cut into ``chunks``."""
+    per = (total + chunks - 1) // chunks
+    return min(chunk * per, total), min((chunk + 1) * per, total)
 
 
 @nb.njit(cache=True)

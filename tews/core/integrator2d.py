@@ -34,7 +34,8 @@ from tews.boundaries.structures import add_structure_repulsion, inside_structure
 from tews.boundaries.walls import build_images, image_signs, wall_guard
 from tews.core.bed import smoothed_bed
 from tews.core.bed2d import bed_fields_2d
-from tews.core.cells import G_INVC, cell_grid, cell_reach, counting_sort
+from tews.core.cells import (G_INVC, PARALLEL_LOOPS, STEP_CHUNKS, cell_grid, cell_reach,
+                             chunk_span, counting_sort)
 from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
 from tews.core.gridbed2d import smoothed_grid_bed
@@ -79,10 +80,10 @@ BED_FLAT, BED_SMOOTHED, BED_POINT, BED_GRID_SMOOTHED = 0, 1, 2, 3
 N_STATS = 9
 
 
-@nb.njit(cache=True)
-def _fill_sorted(state, ext_f, ext_i, total):
+@nb.njit(cache=True, inline="always")
+def _fill_range(state, ext_f, ext_i, lo, hi):
     order = ext_i[ORDER]
-    for s in range(total):
+    for s in range(lo, hi):
         k = order[s]
         src = ext_i[TSRC, k]
         code = ext_i[TCODE, k]
@@ -100,9 +101,25 @@ def _fill_sorted(state, ext_f, ext_i, total):
             ext_i[REALPOS, src] = s
 
 
+@nb.njit(cache=True, parallel=True)
+def _fill_chunks(state, ext_f, ext_i, total):
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, total, STEP_CHUNKS)
+        _fill_range(state, ext_f, ext_i, lo, hi)
+
+
 @nb.njit(cache=True)
-def _copy_to_images(ext_f, ext_i, total, with_correction):
-    for s in range(total):
+def _fill_sorted(state, ext_f, ext_i, total):
+    """The extended arrays in cell order (step 2 of the module docstring)."""
+    if total >= PARALLEL_LOOPS:
+        _fill_chunks(state, ext_f, ext_i, total)
+    else:
+        _fill_range(state, ext_f, ext_i, 0, total)
+
+
+@nb.njit(cache=True, inline="always")
+def _images_range(ext_f, ext_i, lo, hi, with_correction):
+    for s in range(lo, hi):
         code = ext_i[ECODE, s]
         if code == 0:
             continue
@@ -120,6 +137,59 @@ def _copy_to_images(ext_f, ext_i, total, with_correction):
             ext_f[EIH, s] = ext_f[EIH, p]
             ext_f[EC, s] = ext_f[EC, p]
             ext_f[EIA, s] = ext_f[EIA, p]
+
+
+@nb.njit(cache=True, parallel=True)
+def _images_chunks(ext_f, ext_i, total, with_correction):
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, total, STEP_CHUNKS)
+        _images_range(ext_f, ext_i, lo, hi, with_correction)
+
+
+@nb.njit(cache=True)
+def _copy_to_images(ext_f, ext_i, total, with_correction):
+    """Images take their parent's depth, h, alpha (or Bonet-Lok matrix, mirrored)."""
+    if total >= PARALLEL_LOOPS:
+        _images_chunks(ext_f, ext_i, total, with_correction)
+    else:
+        _images_range(ext_f, ext_i, 0, total, with_correction)
+
+
+@nb.njit(cache=True, inline="always")
+def _depths_range(depth, lo, hi):
+    """(status 1 non-finite / 2 non-positive / 0, the first such particle or -1, the smallest
+    depth) over particles lo .. hi - 1."""
+    smallest = math.inf
+    for i in range(lo, hi):
+        d = depth[i]
+        if not math.isfinite(d):
+            return 1, i, smallest
+        if d <= 0.0:
+            return 2, i, smallest
+        smallest = min(smallest, d)
+    return 0, -1, smallest
+
+
+@nb.njit(cache=True, parallel=True)
+def _depths_chunks(depth, n):
+    codes = np.empty(STEP_CHUNKS, dtype=np.int64)
+    firsts = np.empty(STEP_CHUNKS, dtype=np.int64)
+    least = np.empty(STEP_CHUNKS)
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, n, STEP_CHUNKS)
+        codes[c], firsts[c], least[c] = _depths_range(depth, lo, hi)
+    for c in range(STEP_CHUNKS):
+        if codes[c] != 0:
+            return codes[c], firsts[c], least.min()
+    return 0, -1, least.min()
+
+
+@nb.njit(cache=True)
+def check_depths(depth, n):
+    """``_depths_range`` over all n particles (in parallel above PARALLEL_LOOPS)."""
+    if n >= PARALLEL_LOOPS:
+        return _depths_chunks(depth, n)
+    return _depths_range(depth, 0, n)
 
 
 @nb.njit(cache=True)
@@ -153,15 +223,11 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats):
     stats[S_NEWTON_IT] += its
     stats[S_H_HELD] += held
     stats[S_DEPTH_SOLVES] += n
-    depth = state[DEPTH]
-    for i in range(n):
-        d = depth[i]
-        if not math.isfinite(d):
-            return 1, i, total, meta, nx, ny, cell_start
-        if d <= 0.0:
-            return 2, i, total, meta, nx, ny, cell_start
-        if d < stats[S_MIN_DEPTH]:
-            stats[S_MIN_DEPTH] = d
+    status, bad, smallest = check_depths(state[DEPTH], n)
+    if status != 0:
+        return status, bad, total, meta, nx, ny, cell_start
+    if smallest < stats[S_MIN_DEPTH]:
+        stats[S_MIN_DEPTH] = smallest
     _copy_to_images(ext_f, ext_i, total, False)
     if flags[F_CORR] == 1:
         gradient_correction_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_f[EH], ext_f[ED],
@@ -335,16 +401,119 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 
 @nb.njit(cache=True)
 def cfl_step_2d(state, n, gravity, cfl):
-    dt = 1e30
-    for i in range(n):
-        speed = math.sqrt(gravity * state[DEPTH, i]) + math.hypot(state[U, i], state[V, i])
-        hi = state[H, i]
-        a = math.hypot(state[AX, i], state[AY, i])
-        dti = hi / max(speed, 1e-12)
-        if a > 0.0:
-            dti = min(dti, math.sqrt(hi / a))
-        dt = min(dt, dti)
-    return cfl * dt
+    """cfl times min_i min(h_i / (c_i + |v_i|), sqrt(h_i / |a_i|)) (the module docstring)."""
+    return cfl * _measure_range(state, 0, n, 0.0, False, gravity)[2]
+
+
+@nb.njit(cache=True, inline="always")
+def _drift_range(state, lo, hi, dt, bounds):
+    """Kick dt/2, drift dt and the depth solve's first guess (continuity over the step, within
+    [d/2, 2d], and the h it implies) for particles lo .. hi - 1.
+
+    Returns (the first particle with a non-finite position, or -1; 1 if any is outside
+    ``bounds`` = (x_lo, x_hi, y_lo, y_hi), else 0).
+    """
+    half = 0.5 * dt
+    first = -1
+    outside = 0
+    for i in range(lo, hi):
+        u = state[U, i] + half * state[AX, i]
+        v = state[V, i] + half * state[AY, i]
+        x = state[X, i] + dt * u
+        y = state[Y, i] + dt * v
+        state[U, i] = u
+        state[V, i] = v
+        state[X, i] = x
+        state[Y, i] = y
+        d = state[DEPTH, i]
+        guess = min(max(d + dt * state[RATE, i], 0.5 * d), 2.0 * d)
+        state[DEPTH, i] = guess
+        hg = state[HCONST, i] / math.sqrt(guess)
+        state[H, i] = hg if hg < state[HMAX, i] else state[HMAX, i]
+        if first < 0 and not (math.isfinite(x) and math.isfinite(y)):
+            first = i
+        if x < bounds[0] or x > bounds[1] or y < bounds[2] or y > bounds[3]:
+            outside = 1
+    return first, outside
+
+
+@nb.njit(cache=True, parallel=True)
+def _drift_chunks(state, n, dt, bounds):
+    firsts = np.empty(STEP_CHUNKS, dtype=np.int64)
+    outs = np.empty(STEP_CHUNKS, dtype=np.int64)
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, n, STEP_CHUNKS)
+        firsts[c], outs[c] = _drift_range(state, lo, hi, dt, bounds)
+    first = -1
+    outside = 0
+    for c in range(STEP_CHUNKS):
+        if first < 0:
+            first = firsts[c]
+        outside |= outs[c]
+    return first, outside
+
+
+@nb.njit(cache=True)
+def drift_step(state, n, dt, bounds):
+    """``_drift_range`` over all n particles (in parallel above PARALLEL_LOOPS)."""
+    if n >= PARALLEL_LOOPS:
+        return _drift_chunks(state, n, dt, bounds)
+    return _drift_range(state, 0, n, dt, bounds)
+
+
+@nb.njit(cache=True, inline="always")
+def _measure_range(state, lo, hi, dt, do_kick, gravity):
+    """Kick dt/2 if ``do_kick``, then, for particles lo .. hi - 1: (the first with a
+    non-finite velocity, or -1; the largest speed; min_i min(h_i / (c_i + |v_i|),
+    sqrt(h_i / |a_i|)), the CFL step over its number)."""
+    half = 0.5 * dt
+    first = -1
+    top = 0.0
+    step = 1e30
+    for i in range(lo, hi):
+        u = state[U, i]
+        v = state[V, i]
+        if do_kick:
+            u += half * state[AX, i]
+            v += half * state[AY, i]
+            state[U, i] = u
+            state[V, i] = v
+        speed = math.sqrt(u * u + v * v)
+        if first < 0 and not math.isfinite(speed):
+            first = i
+        top = max(top, speed)
+        hi_ = state[H, i]
+        ax = state[AX, i]
+        ay = state[AY, i]
+        a2 = ax * ax + ay * ay
+        dti = hi_ / max(math.sqrt(gravity * state[DEPTH, i]) + speed, 1e-12)
+        if a2 > 0.0:
+            dti = min(dti, math.sqrt(hi_ / math.sqrt(a2)))
+        step = min(step, dti)
+    return first, top, step
+
+
+@nb.njit(cache=True, parallel=True)
+def _measure_chunks(state, n, dt, do_kick, gravity):
+    firsts = np.empty(STEP_CHUNKS, dtype=np.int64)
+    tops = np.empty(STEP_CHUNKS)
+    steps = np.empty(STEP_CHUNKS)
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, n, STEP_CHUNKS)
+        firsts[c], tops[c], steps[c] = _measure_range(state, lo, hi, dt, do_kick, gravity)
+    first = -1
+    for c in range(STEP_CHUNKS):
+        if first < 0:
+            first = firsts[c]
+    return first, tops.max(), steps.min()
+
+
+@nb.njit(cache=True)
+def kick_step(state, n, dt, do_kick, gravity):
+    """``_measure_range`` over all n particles (in parallel above PARALLEL_LOOPS)."""
+    if n >= PARALLEL_LOOPS:
+        return _measure_chunks(state, n, dt, do_kick, gravity)
+    return _measure_range(state, 0, n, dt, do_kick, gravity)
 
 
 @nb.njit(cache=True)
@@ -397,27 +566,6 @@ def _check_sides(state, ids, n, config, flags, stats):
     if keep == 0:
         return 0, 5, -1
     return keep, 0, -1
-
-
-@nb.njit(cache=True)
-def _kick_drift(state, n, dt):
-    half = 0.5 * dt
-    for i in range(n):
-        state[U, i] += half * state[AX, i]
-        state[V, i] += half * state[AY, i]
-        state[X, i] += dt * state[U, i]
-        state[Y, i] += dt * state[V, i]
-
-
-@nb.njit(cache=True)
-def _guess(state, n, dt):
-    """First guess of the depth solve (continuity over the step) and the h it implies."""
-    for i in range(n):
-        d = state[DEPTH, i]
-        guess = min(max(d + dt * state[RATE, i], 0.5 * d), 2.0 * d)
-        state[DEPTH, i] = guess
-        hi = state[HCONST, i] / math.sqrt(guess)
-        state[H, i] = hi if hi < state[HMAX, i] else state[HMAX, i]
 
 
 @nb.njit(cache=True)
@@ -484,6 +632,25 @@ def fire_velocities(state, n, config):
 
 
 @nb.njit(cache=True)
+def close_step(state, n, dt, config, flags):
+    """The step's second half: kick dt/2, Manning friction, the settling's damping or FIRE
+    (whichever is on), then ``kick_step``'s checks. Returns (the first particle with a
+    non-finite velocity or -1, the largest speed, the next CFL step)."""
+    g = config[C_G]
+    effects = flags[F_FRICTION] == 1 or config[C_DAMP] > 0.0 or config[C_FIRE] > 0.0
+    if effects:
+        _kick(state, n, dt)
+        if flags[F_FRICTION] == 1:
+            manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
+        if config[C_DAMP] > 0.0:
+            damp_velocities(state, n, config[C_DAMP])
+        if config[C_FIRE] > 0.0:
+            fire_velocities(state, n, config)
+    bad, top, span = kick_step(state, n, dt, not effects, g)
+    return bad, top, config[C_CFL] * span
+
+
+@nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
                motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse):
@@ -496,27 +663,29 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))
     ns = force.shape[0]
+    bounds = config[C_XLO:C_YHI + 1]
+    # the CFL step of the state in hand; each step's closing loop (kick_step) gives the next
+    next_dt = cfl_step_2d(state, n, g, config[C_CFL]) if config[C_DT] <= 0.0 else 0.0
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
         else:
-            dt = cfl_step_2d(state, n, g, config[C_CFL])
+            dt = next_dt
             if dt < 1e-12:
                 return t, n, steps, 4, -1, ext_f, ext_i
         if t + dt > t_end - eps_t:
             dt = t_end - t
-        _kick_drift(state, n, dt)
-        for i in range(n):
-            if not (math.isfinite(state[X, i]) and math.isfinite(state[Y, i])):
-                return t, n, steps, 1, i, ext_f, ext_i
-        n, status, bad = _check_sides(state, ids, n, config, flags, stats)
-        if status != 0:
-            return t, n, steps, status, bad, ext_f, ext_i
+        bad, outside = drift_step(state, n, dt, bounds)
+        if bad >= 0:
+            return t, n, steps, 1, bad, ext_f, ext_i
+        if outside:
+            n, status, bad = _check_sides(state, ids, n, config, flags, stats)
+            if status != 0:
+                return t, n, steps, status, bad, ext_f, ext_i
         if flags[F_STRUCT] == 1:
             bad = inside_structure(boxes, state[X], state[Y], n)
             if bad >= 0:
                 return t, n, steps, 6, bad, ext_f, ext_i
-        _guess(state, n, dt)
         t += dt
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
@@ -531,19 +700,11 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
-        _kick(state, n, dt)
-        if flags[F_FRICTION] == 1:
-            manning_friction_2d(state[U], state[V], state[DEPTH], n, dt, g, config[C_MANNING])
-        if config[C_DAMP] > 0.0:
-            damp_velocities(state, n, config[C_DAMP])
-        if config[C_FIRE] > 0.0:
-            fire_velocities(state, n, config)
-        for i in range(n):
-            s2 = math.hypot(state[U, i], state[V, i])
-            if not math.isfinite(s2):
-                return t, n, steps, 1, i, ext_f, ext_i
-            if s2 > stats[S_MAX_SPEED]:
-                stats[S_MAX_SPEED] = s2
+        bad, top, next_dt = close_step(state, n, dt, config, flags)
+        if bad >= 0:
+            return t, n, steps, 1, bad, ext_f, ext_i
+        if top > stats[S_MAX_SPEED]:
+            stats[S_MAX_SPEED] = top
         steps += 1
     return t, n, steps, 0, -1, ext_f, ext_i
 

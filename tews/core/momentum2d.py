@@ -46,8 +46,8 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.core.cells import (G_C, G_INVC, G_XMIN, G_YMIN, N_CHUNKS, cell_distance2,
-                             chunk_bounds)
+from tews.core.cells import (G_C, G_INVC, G_XMIN, G_YMIN, N_CHUNKS, PARALLEL_LOOPS,
+                             STEP_CHUNKS, cell_distance2, chunk_bounds, chunk_span)
 from tews.core.kernels import kernel, kernel_dr
 
 # The pair loop runs over the fixed chunks of tews.core.cells (N_CHUNKS), each adding into its
@@ -135,9 +135,10 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             if ecode[s] != 0:
                 n_img += 1
         images[c + 1] = images[c] + n_img
-    buf = np.zeros((N_CHUNKS, 3, total))
+    buf = np.empty((N_CHUNKS, 3, total))
     for c in nb.prange(N_CHUNKS):
         acc = buf[c]
+        acc[:, :] = 0.0  # by its own thread: zeroing the buffers is not serial work
         # the partner list of the particle in hand (slots), filled without unpredictable
         # branches, then evaluated in a second loop; fewer candidates than points
         part = np.empty(total, dtype=np.int64)
@@ -231,7 +232,19 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             acc[0, k] += sx
             acc[1, k] += sy
             acc[2, k] += sr * iai
-    for k in range(total):
+    if total >= PARALLEL_LOOPS:
+        for c in nb.prange(STEP_CHUNKS):
+            lo, hi = chunk_span(c, total, STEP_CHUNKS)
+            _sum_buffers(buf, ecode, esrc, lo, hi, ax, ay, rate)
+    else:
+        _sum_buffers(buf, ecode, esrc, 0, total, ax, ay, rate)
+
+
+@nb.njit(cache=True, inline="always")
+def _sum_buffers(buf, ecode, esrc, lo, hi, ax, ay, rate):
+    """The chunks' buffers summed in chunk order into the real particles at slots lo .. hi - 1
+    (the same sum on any thread count)."""
+    for k in range(lo, hi):
         if ecode[k] != 0:
             continue
         i = esrc[k]
