@@ -25,8 +25,9 @@ unstable: still water on a flat bed does not stay still. Round-off grows as e^(s
 sigma = r sqrt(g d) / spacing with r up to 0.85 (mostly 0.01-0.3), rows (or columns) sliding
 alternately until the lattice rearranges toward a hexagonal one (0.06-0.2 m/s, 5-10 mm of
 surface noise).
-``SQUARE_LATTICE_STABLE`` holds the windows of h_factor where it is stable;
-``square_lattice_stable`` is what a 2D result's ``lattice_stable`` attribute records.
+``SQUARE_LATTICE_STABLE`` (tews.lattice, re-exported here) holds the windows of h_factor where
+it is stable; ``square_lattice_stable`` is what a 2D result's ``lattice_stable`` attribute
+records.
 """
 from __future__ import annotations
 
@@ -37,36 +38,12 @@ import numpy as np
 
 from tews.core.bed2d import bed_arrays_2d, bed_fields_2d
 from tews.core.kernels import KERNEL_IDS, SUPPORT, kernel_w
+from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
 from tews.scenario import Scenario
 
+__all__ = ["SQUARE_LATTICE_STABLE", "square_lattice_stable", "layout_2d"]
+
 DRY_DEPTH = 1e-9
-
-# The h_factor windows (closed, per kernel) in which the square lattice of still water on a flat
-# bed is linearly stable: no growing mode. From the linear stability of the solver's discrete
-# equations on the infinite lattice (depth summation with h = h_const d^(-1/2), grad-h factor,
-# variational pressure force; no viscosity) on a 0.01 grid of h_factor. The solver, on a walled
-# 80 x 20 basin seeded with the basin's fastest mode, stays still at every end (28 of 28) and
-# grows at 15 of the 28 values 0.01 outside; at the other 13 the basin holds no growing mode or
-# only one with r <= 0.012, which the viscosity holds (benchmarks/results/lattice_stability.md).
-# The true edge lies within 0.01 outside each end. Between windows the fastest mode grows at
-# sigma = r sqrt(g d) / spacing, r from under 0.01 just outside a window to 0.85 (Monaghan
-# viscosity at the default alpha 0.05 slows the slowest, by up to half next to a window's
-# ends). Produced 2026-12-17 by
-# `.venv/bin/python benchmarks/lattice_stability.py --roundoff`.
-SQUARE_LATTICE_STABLE = {
-    "quintic": ((0.85, 0.94), (1.20, 1.31)),
-    "cubic": ((0.82, 0.94), (1.20, 1.22)),
-    "wendland": ((0.90, 1.02), (1.38, 1.39), (1.98, 2.01), (2.43, 2.48)),
-    "johnson": ((1.12, 1.25), (1.59, 1.65), (1.81, 1.82), (2.24, 2.28), (2.55, 2.59),
-                (2.70, 2.73)),
-}
-
-
-def square_lattice_stable(kernel: str, h_factor: float) -> bool:
-    """Whether still water on the square lattice stays still for this kernel and h_factor
-    (inside a window of ``SQUARE_LATTICE_STABLE``; a value between two measured h_factors
-    counts as unstable)."""
-    return any(lo - 1e-9 <= h_factor <= hi + 1e-9 for lo, hi in SQUARE_LATTICE_STABLE[kernel])
 
 
 @dataclass

@@ -8,7 +8,8 @@
 - dam-break-structure (spacing 0.01 m, 2673 particles, the paper's ~2624; equal volumes,
   alpha 0.5): RMS of the force trace over 0-2 s within 25 % of the measured peak; the bore's
   arrival at the column (force at half the measured peak) within 0.05 s of Stoker's; peak force
-  within 20 % and its time within 0.05 s (both strict xfails, figures in their reasons). One time
+  within 20 % (Johnson at h_factor 1.18, tews.lattice); its time within 0.05 s (a strict
+  xfail, the figure in its reason). One time
   origin: lab time = model time + 0.1 s, the lab's delay behind Stoker's bore read off the data
   (tests/tews/test_2d_dam_break.py checks it); see tews.validation.cases2d.
 Figures measured are in the report of issue 3 and in each assertion message.
@@ -91,22 +92,20 @@ def dam_break():
     return cases2d.dam_break_metrics(ds, shift=SHIFT), ds
 
 
-@pytest.mark.xfail(strict=True, reason="measured 42.4 N, 28 % above the measured 33.1 N, bound "
-                   "20 %. Finer spacings give 34.6 N (0.0075 m) and 32.5 N (0.005 m), but the "
-                   "equal-volume bed stays 5.5x coarser and deep water still runs 0.13 m ahead "
-                   "of the bore there: that layout converges to a smeared bore. With the bed "
-                   "resolved (volumes 'variable': 55/54/49/47 N at 0.04/0.02/0.015/0.01 m) the "
-                   "shallow-water impact is about 45 N, some 40 % above the 3D lab's "
-                   "(tews.cases.dam_break_structure)")
 def test_dam_break_structure_peak_force(dam_break):
+    """Within 20 % of the measured 33.1 N: 38.0 N (+14.6 %) at spacing 0.01 m with Johnson at
+    h_factor 1.18 (39.9 / 32.1 N at 0.02 / 0.0075 m). At 1.3, outside the kernel's stable
+    window, it was 42.4 N (+28 %; 45.6 / 34.6 N): benchmarks/results/kernel_choice.md. With the
+    bed resolved (volumes 'variable') the shallow-water impact is about 45 N
+    (tews.cases.dam_break_structure)."""
     m, ds = dam_break
     assert ds.attrs["n_particles"] > 2000
     assert abs(m["peak_force"] - m["data_peak_force"]) <= 0.20 * m["data_peak_force"], m
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.054 s (peak at 0.45 s on the lab clock, data "
-                   "0.396 s), bound 0.05 s: the equal-volume bed smears the bore (deep-water "
-                   "particles run ahead through its 5.5x coarser lattice) and delays the impact "
+@pytest.mark.xfail(strict=True, reason="measured 0.064 s (peak at 0.46 s on the lab clock, data "
+                   "0.396 s; 0.054 s at h_factor 1.3), bound 0.05 s: the equal-volume bed "
+                   "smears the bore (deep-water particles run ahead through its 5.5x coarser lattice) and delays the impact "
                    "peak; with the bed resolved the peak is at 0.40-0.42 s "
                    "(test_2d_dam_break.py::test_resolved_bore_peaks_at_the_measured_time)")
 def test_dam_break_structure_peak_time(dam_break):

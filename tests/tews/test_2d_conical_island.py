@@ -121,12 +121,23 @@ def test_largest_runup_against_the_lab_nthmp_measure(full_case):
 
 
 @nightly
-@pytest.mark.xfail(strict=True, reason="measured at spacing 0.05 m: mean |relative error| 0.25 "
-                   "over the 24 angles, 7/24 within 20 %: the wave-facing side +17 to +33 %, the "
-                   "lee peak -27 to -35 %. A converged non-dispersive peer (FUNWAVE-TVD NSWE, "
-                   "2.5 cm grid, SWALS' BP6 reference) is further off: mean 0.28, 11/24, wave-"
-                   "facing side +34 to +40 %")
-def test_runup_at_every_angle_against_the_lab(full_case):
+def test_runup_around_the_island_against_the_lab_on_average(full_case):
+    """Spacing 0.05 m, the quintic at h_factor 1.25 (tews.lattice): mean |relative error| over
+    the lab's 24 angles 0.193, 13 of 24 within 20 % (wendland 1.3, the kernel before
+    2026-12-17, outside its stable window: 0.234, 7 of 24; wendland 0.96: 0.243, 12 of 24;
+    benchmarks/results/kernel_choice.md). The pass is narrow and was seen before the kernel was
+    chosen (tews.lattice says on what grounds it was)."""
     m = cases2d.conical_island_metrics(full_case, "B")
     assert m["mean_relative_error"] <= 0.20, m
+
+
+@nightly
+@pytest.mark.xfail(strict=True, reason="measured at spacing 0.05 m: 13 of the 24 angles within "
+                   "20 % (mean |error| 0.193): the wave-facing flanks +33 % (22.5 and 157.5 "
+                   "deg), the lee's flanks +22 to +36 % (202.5-337.5 deg); the model is "
+                   "symmetric about the wave's axis and the lab is not (0 against 180 deg: "
+                   "5.2 against 5.5 cm). A converged non-dispersive peer (FUNWAVE-TVD NSWE, "
+                   "2.5 cm grid, SWALS' BP6 reference) is further off: mean 0.28, 11/24")
+def test_runup_at_every_angle_against_the_lab(full_case):
+    m = cases2d.conical_island_metrics(full_case, "B")
     assert m["within_20"] == 24, m

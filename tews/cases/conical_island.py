@@ -57,6 +57,8 @@ import math
 
 import numpy as np
 
+from tews.lattice import CASE_KERNEL_2D
+
 DESCRIPTIONS = {"conical-island": "solitary wave on a conical island (NTHMP BP6, Briggs et al. 1995), half basin, run-up"}
 XC, YC, D = 12.96, 13.80, 0.32
 G = 9.81
@@ -157,7 +159,8 @@ def scenario(name: str, spacing: float = 0.05, case: str = "B", duration: float 
         tx, ty = transect(th)
         if min(ty) >= y_min:  # a narrow strip (tests) keeps the transects inside it
             transects.append({"name": f"a{th:g}", "x": tx, "y": ty})
-    num = {"spacing": spacing, "kernel": "wendland", "h_factor": 1.3, "cfl": 0.25,
+    kernel, h_factor = CASE_KERNEL_2D  # a stable square lattice (tews.lattice)
+    num = {"spacing": spacing, "kernel": kernel, "h_factor": h_factor, "cfl": 0.25,
            "gradient_correction": False}
     num.update(numerics)
     physics = {"viscosity": {"alpha": viscosity, "epsilon": 0.01}}

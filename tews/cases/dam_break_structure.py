@@ -42,7 +42,16 @@ Two particle layouts (``volumes``), and what each does to the bore (measured, al
   quasi-steady force, 27 N against 19 N). It costs about 20 times more (the bed's compressed
   particles have a 4 times smaller h, so 4-5 times more steps, and 3.6 times the particles):
   the default stays the paper's layout.
+
+The kernel's h_factor is 1.18, inside Johnson's stable window of the square lattice
+(tews.lattice; docs/scenario.md): until 2026-12-17 it was 1.3, where still water does not stay
+still, and the figures above were measured at 1.3. At 1.18, equal volumes
+(benchmarks/results/kernel_choice.md): impact peak 39.9, 38.0, 32.1 N at 0.54, 0.46, 0.46 s
+(lab clock) for spacings 0.02, 0.01, 0.0075 m, force RMS over 0-2 s 23.5, 19.3, 18.3 % of the
+measured peak (at 1.3: 45.6, 42.4, 34.6 N; 23.3, 21.6, 20.3 %).
 """
+from tews.lattice import CASE_H_FACTOR
+
 DESCRIPTIONS = {"dam-break-structure": "dam break on a tall square column (Yeh & Petroff; paper case b), force on the column"}
 LENGTH, WIDTH = 1.60, 0.61
 GATE, DEPTH, WET_BED = 0.40, 0.30, 0.01
@@ -51,7 +60,7 @@ PROBE = (0.814, 0.305)
 
 
 def scenario(name: str, spacing: float = 0.01, duration: float = 2.0, kernel: str = "johnson",
-             h_factor: float = 1.3, cfl: float = 0.25, viscosity: float = 0.5,
+             h_factor: float = CASE_H_FACTOR["johnson"], cfl: float = 0.25, viscosity: float = 0.5,
              gauge_dt: float = 0.01, volumes: str = "equal", **numerics) -> dict:
     return {
         "name": name,

@@ -70,6 +70,8 @@ motion unchanged.
 """
 import math
 
+from tews.lattice import CASE_KERNEL_2D
+
 DESCRIPTIONS = {"enet-grilli": "3D rigid slide on a 15 degree slope, lab gauges (Enet & Grilli 2007, NTHMP BP3)"}
 
 SLOPE_DEG = 15.0
@@ -139,7 +141,8 @@ def scenario(name: str, d: int = 61, spacing: float = 0.02, duration: float = 3.
     # force, 0.017 m/s with the smoothed slide, quintic 1.3 or 1.25; the cause over the slide
     # is not found), and wendland 1.3's square lattice is unstable besides (README, "Still
     # water in 2D"); a run would pay 3000 steps and start from the laid state anyway
-    num = {"spacing": spacing, "kernel": "wendland", "h_factor": 1.3, "dt": None, "cfl": 0.25,
+    kernel, h_factor = CASE_KERNEL_2D  # a stable square lattice (tews.lattice)
+    num = {"spacing": spacing, "kernel": kernel, "h_factor": h_factor, "dt": None, "cfl": 0.25,
            "gradient_correction": False, "settle": False}
     num.update(numerics)
     return {

@@ -8,13 +8,16 @@ keeps the front (2 sqrt(g) t + 0.5 = 2.4 m at 0.3 s) off the walls.
 """
 import numpy as np
 
+from tews.lattice import CASE_KERNEL_2D
+
 DESCRIPTIONS = {"radial-dam-break": "cylindrical dam break on a dry bed, 1 m deep, r = 0.5 m (Rodriguez-Paz & Bonet 2005)"}
 DEPTH, RADIUS, HALF = 1.0, 0.5, 2.5
 TIMES = (0.1, 0.2, 0.3)
 
 
-def scenario(name: str, spacing: float = 0.02, duration: float = 0.3, kernel: str = "wendland",
-             h_factor: float = 1.3, viscosity: float = 0.5, grid: float = 0.01, **numerics) -> dict:
+def scenario(name: str, spacing: float = 0.02, duration: float = 0.3,
+             kernel: str = CASE_KERNEL_2D[0], h_factor: float = CASE_KERNEL_2D[1],
+             viscosity: float = 0.5, grid: float = 0.01, **numerics) -> dict:
     m = int(round(2 * 0.6 / grid)) + 1
     nodes = np.round(np.linspace(-0.6, 0.6, m), 6)
     gx, gy = np.meshgrid(nodes, nodes)

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from tews.lattice import CASE_KERNEL_2D
+
 DESCRIPTIONS = {"thacker-2d": "planar surface rotating in a paraboloid (Thacker 1981, SWASHES 4.2.2), 2 periods"}
 H0, A, ETA, L, G = 0.1, 1.0, 0.5, 4.0, 9.81
 XC = YC = 2.0
@@ -58,7 +60,8 @@ def scenario(name: str, spacing: float = 0.05, periods: float = 2.0, grid: float
     nodes = np.round(np.linspace(0.0, L, int(round(L / grid)) + 1), 6)
     gx, gy = np.meshgrid(nodes, nodes)
     w = omega()
-    num = {"spacing": spacing, "kernel": "wendland", "h_factor": 1.3, "cfl": 0.25,
+    kernel, h_factor = CASE_KERNEL_2D  # a stable square lattice (tews.lattice)
+    num = {"spacing": spacing, "kernel": kernel, "h_factor": h_factor, "cfl": 0.25,
            "gradient_correction": False}
     num.update(numerics)
     return {

@@ -161,13 +161,50 @@ def cell_distance2(xi, yi, gx, gy, x0, y0, c):
 @nb.njit(cache=True)
 def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dilated):
     """cell_hmax[c] = max h in c, ring[c] = ceil(kappa cell_hmax / cell side), dilated = max of
-    ring over the K-block.
+    ring over the K-block (in parallel from PARALLEL_LOOPS points up).
 
     Returns K, the largest ring.
     """
+    if total >= PARALLEL_LOOPS:
+        return _cell_reach_chunks(sorted_h, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring,
+                                  dilated)
     ncell = nx * ny
+    big = _rings_range(sorted_h, cell_start, kappa, inv_c, cell_hmax, ring, 0, ncell)
+    if big <= 1:
+        dilated[:ncell] = big
+        return big
+    tmp = np.empty(ncell, dtype=np.int64)
+    _row_max_range(ring, tmp, nx, big, 0, ny)
+    _column_max_range(tmp, dilated, nx, ny, big, 0, ny)
+    return big
+
+
+@nb.njit(cache=True, parallel=True)
+def _cell_reach_chunks(sorted_h, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring, dilated):
+    ncell = nx * ny
+    bigs = np.empty(STEP_CHUNKS, dtype=np.int64)
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, ncell, STEP_CHUNKS)
+        bigs[c] = _rings_range(sorted_h, cell_start, kappa, inv_c, cell_hmax, ring, lo, hi)
+    big = bigs.max()
+    if big <= 1:
+        dilated[:ncell] = big
+        return big
+    tmp = np.empty(ncell, dtype=np.int64)
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, ny, STEP_CHUNKS)
+        _row_max_range(ring, tmp, nx, big, lo, hi)
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, ny, STEP_CHUNKS)
+        _column_max_range(tmp, dilated, nx, ny, big, lo, hi)
+    return big
+
+
+@nb.njit(cache=True, inline="always")
+def _rings_range(sorted_h, cell_start, kappa, inv_c, cell_hmax, ring, lo, hi):
+    """Cells lo .. hi - 1: their largest h and ring; returns the largest ring among them."""
     big = 0
-    for c in range(ncell):
+    for c in range(lo, hi):
         hm = 0.0
         for s in range(cell_start[c], cell_start[c + 1]):
             hm = max(hm, sorted_h[s])
@@ -175,25 +212,30 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, rin
         r = int(math.ceil(kappa * hm * inv_c)) if hm > 0.0 else 0
         ring[c] = r
         big = max(big, r)
-    if big <= 1:
-        for c in range(ncell):
-            dilated[c] = big
-        return big
-    # separable max filter of half-width big: rows, then columns
-    tmp = np.empty(ncell, dtype=np.int64)
-    for cy in range(ny):
+    return big
+
+
+@nb.njit(cache=True, inline="always")
+def _row_max_range(ring, tmp, nx, big, row_lo, row_hi):
+    """The separable max filter of half-width big, along the rows row_lo .. row_hi - 1."""
+    for cy in range(row_lo, row_hi):
         for cx in range(nx):
             m = 0
             for gx in range(max(cx - big, 0), min(cx + big, nx - 1) + 1):
                 m = max(m, ring[cy * nx + gx])
             tmp[cy * nx + cx] = m
-    for cy in range(ny):
+
+
+@nb.njit(cache=True, inline="always")
+def _column_max_range(tmp, dilated, nx, ny, big, row_lo, row_hi):
+    """... then along the columns, for the rows row_lo .. row_hi - 1 of the result (row by
+    row in memory order)."""
+    for cy in range(row_lo, row_hi):
         for cx in range(nx):
             m = 0
             for gy in range(max(cy - big, 0), min(cy + big, ny - 1) + 1):
                 m = max(m, tmp[gy * nx + cx])
             dilated[cy * nx + cx] = m
-    return big
 
 
 @nb.njit(cache=True)

@@ -129,12 +129,14 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
     # images before each cell (prefix counts): a cell sorted before i's own holds no partner of
     # i that i owns unless it holds wall images, so most of the half-stencil below is skipped
     images = np.zeros(ncell + 1, dtype=np.int64)
+    if total >= PARALLEL_LOOPS:
+        for c in nb.prange(STEP_CHUNKS):
+            lo, hi = chunk_span(c, ncell, STEP_CHUNKS)
+            _image_counts(ecode, cell_start, images, lo, hi)
+    else:
+        _image_counts(ecode, cell_start, images, 0, ncell)
     for c in range(ncell):
-        n_img = 0
-        for s in range(cell_start[c], cell_start[c + 1]):
-            if ecode[s] != 0:
-                n_img += 1
-        images[c + 1] = images[c] + n_img
+        images[c + 1] += images[c]
     buf = np.empty((N_CHUNKS, 3, total))
     for c in nb.prange(N_CHUNKS):
         acc = buf[c]
@@ -238,6 +240,16 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             _sum_buffers(buf, ecode, esrc, lo, hi, ax, ay, rate)
     else:
         _sum_buffers(buf, ecode, esrc, 0, total, ax, ay, rate)
+
+
+@nb.njit(cache=True, inline="always")
+def _image_counts(ecode, cell_start, images, lo, hi):
+    """images[c + 1] = the number of wall images in cell c, for cells lo .. hi - 1."""
+    for c in range(lo, hi):
+        n_img = 0
+        for s in range(cell_start[c], cell_start[c + 1]):
+            n_img += 1 if ecode[s] != 0 else 0
+        images[c + 1] = n_img
 
 
 @nb.njit(cache=True, inline="always")

@@ -407,6 +407,8 @@ def conical_island_gauge_metrics(ds, case: str = "B") -> dict:
         tl_peak, el_peak = _peak(tl[wl], el[wl])
         win = (tl >= tl_peak - 1.5) & (tl <= tl_peak + 1.5) & (tl - shift >= t[0]) & (tl - shift <= t[-1])
         ws = (t + shift >= tl_peak - 1.5) & (t + shift <= tl_peak + 1.5)
+        if not np.isfinite(es[ws]).any():
+            continue  # dry, or outside the run, around the lab's crest (a short run's far gauges)
         tsw, esw = _peak(t[ws], es[ws])
         sim_on_lab = np.interp(tl[win] - shift, t, np.nan_to_num(es))
         out["gauges"][name] = {
