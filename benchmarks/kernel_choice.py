@@ -51,6 +51,8 @@ CHOICES = {
     "conical-island": CASE_KERNEL,
     "enet-grilli": CASE_KERNEL,
 }
+# the cases' choices when this study was run (2026-12-17), before they moved to the stable
+# ones of tews.lattice (CASE_KERNEL_2D, CASE_H_FACTOR): the table's "(current)" column
 CURRENT = {"dam-break-structure": ("johnson", 1.3)}  # the others: wendland 1.3
 # the validation spacings (tews.validation.cases2d / enet_grilli defaults, what `tews validate`
 # runs); --quick: coarse ones
@@ -189,7 +191,7 @@ def _label(c: dict) -> str:
 
 def _case_table(case: str, runs: list[dict]) -> list[str]:
     cur = CURRENT.get(case, ("wendland", 1.3))
-    heads = [_label(c) + (" (current)" if (c["kernel"], c["h_factor"]) == cur else "")
+    heads = [_label(c) + (" (before)" if (c["kernel"], c["h_factor"]) == cur else "")
              for c in runs]
     ok = [c for c in runs if c["rows"]]
     sp = runs[0]["spacing"]
