@@ -74,9 +74,10 @@ def test_structure_force_is_the_hydrostatic_force_at_rest():
 
 def test_resolved_bore_peaks_at_the_measured_time():
     """Variable volumes (the bed's lattice as fine as the column of water's), spacing 0.04 m
-    (588 particles): the force reaches half the measured peak 0.006 s after Stoker's arrival and
-    peaks at 0.42 s on the lab clock (data 0.396 s); the peak is 55 N, 66 % above the measured
-    33 N (47 N at 0.01 m: the shallow-water impact, reported)."""
+    (588 particles): the force reaches half the measured peak 0.016 s after Stoker's arrival and
+    peaks at 0.41 s on the lab clock (data 0.396 s); the peak is 57 N, 72 % above the measured
+    33 N (Johnson at h_factor 1.18, 2026-12-17; at 1.3: 0.006 s, 0.42 s, 55 N, and 47 N at
+    0.01 m: the shallow-water impact, reported)."""
     from tews.validation.cases2d import _simulate
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=0.04, volumes="variable"))
@@ -89,8 +90,9 @@ def test_resolved_bore_peaks_at_the_measured_time():
 @nightly
 def test_resolved_bore_at_the_papers_particle_count():
     """Variable volumes at spacing 0.02 m (2364 particles, the paper's ~2624; ~25-40 s here):
-    rise 0.015 s after Stoker's arrival, peak at 0.41 s (data 0.396 s), RMS 22.0 % of the
-    measured peak; the peak itself 54.7 N (+65 %)."""
+    rise 0.017 s after Stoker's arrival, peak at 0.41 s (data 0.396 s), RMS 23.0 % of the
+    measured peak; the peak itself 52.9 N (+60 %) (h_factor 1.18; at 1.3: 0.015 s, 0.41 s,
+    22.0 %, 54.7 N)."""
     from tews.validation.cases2d import _simulate
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=0.02, volumes="variable"))
@@ -102,10 +104,10 @@ def test_resolved_bore_at_the_papers_particle_count():
 
 @nightly
 def test_equal_volumes_at_half_the_spacing():
-    """The default layout at spacing 0.005 m (10681 particles, ~2 min here): RMS 20.2 % of the
-    measured peak (21.0 % at 0.01 m), rise 0.026 s after Stoker's arrival, peak 32.5 N at
-    0.44 s (data 33.1 N at 0.396 s: the smeared bore's peak, tews.cases.dam_break_structure;
-    not bounded here, the layout does not converge to the resolved bore)."""
+    """The default layout at spacing 0.005 m (10681 particles, ~20 s here): RMS 19.4 % of the
+    measured peak (19.3 % at 0.01 m), peak 34.1 N at 0.44 s (data 33.1 N at 0.396 s: the
+    smeared bore's peak, tews.cases.dam_break_structure; not bounded here, the layout does not
+    converge to the resolved bore). h_factor 1.18; at 1.3: 20.2 %, 32.5 N at 0.44 s."""
     from tews.validation.cases2d import _simulate
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=0.005))
