@@ -79,11 +79,33 @@ def _worker_queue(db_url: str | None, lease_s: float) -> Queue | None:
     return _QUEUES[key]
 
 
+def task_solver_threads() -> int:
+    """Numba threads of a task on a Dask worker: TEWS_SOLVER_THREADS, else 1.
+
+    A Dask worker process does not know how many others share its machine (``--nworkers N``,
+    or several services), and Numba's default is every core: N workers of N threads each would
+    wait for one another's threads at every parallel region of a 2D step, many times slower
+    than one thread each when the threads spin (tews.thread_wait_policy; measured: the dam
+    break on the column at 0.04 m, 3.5 s against 0.07 s, with a second process busy on a
+    2-core machine). Set TEWS_SOLVER_THREADS on workers that have cores to themselves."""
+    import os
+
+    try:
+        return max(1, int(os.environ.get("TEWS_SOLVER_THREADS") or 1))
+    except ValueError:
+        return 1
+
+
 def dask_task(job_id: str, scenario_json: str, result_path: str, db_url: str | None,
               owner: str, lease_s: float, progress_interval_s: float,
               arrival_fraction: float, arrival_threshold_m: float) -> dict:
     """Runs on a Dask worker. Progress goes to the index when it is reachable from here."""
     from pathlib import Path
+
+    import numba
+
+    # per thread in Numba: set in the worker thread that runs the task
+    numba.set_num_threads(min(task_solver_threads(), numba.config.NUMBA_NUM_THREADS))
 
     Path(result_path).parent.mkdir(parents=True, exist_ok=True)
     progress = None

@@ -13,8 +13,7 @@ So unless the user chose ``NUMBA_CACHE_DIR`` themselves, tews points Numba at
     <tews package>/__pycache__/numba/<version>-<key>   (or, if the package is not writable,
     $XDG_CACHE_HOME/tews/numba/<version>-<key>, ~/.cache by default)
 
-where ``key`` is a hash of the content of every tews module that imports Numba (this one does
-not: it only looks it up in sys.modules). Any change to
+where ``key`` is a hash of the content of every tews module that defines a kernel (``njit``). Any change to
 any of them gives a fresh directory, so no cached kernel can outlive a source it was compiled
 from; the first run after a change compiles again (38 s for the 2D kernels, 20 s for 1D, see
 `tews bench speed` / `speed2d`). The keyed directories of earlier sources are removed, except
@@ -51,19 +50,18 @@ def digest(root: str, paths) -> str:
 
 
 def jitted_sources(root: str) -> list[str]:
-    """The .py files under ``root`` that import numba, in a fixed order."""
+    """The .py files under ``root`` that define Numba kernels (``njit``), in a fixed order;
+    this file is not one of them."""
     found = []
     for folder, dirs, files in os.walk(root):  # top-down, in sorted order: deterministic
         dirs[:] = sorted(d for d in dirs if d != "__pycache__")
         for name in sorted(files):
-            if not name.endswith(".py"):
-                continue
             path = os.path.join(folder, name)
+            if not name.endswith(".py") or os.path.abspath(path) == os.path.abspath(__file__):
+                continue
             with open(path, "rb") as fh:
-                text = fh.read()
-            # (split so that this file, which has no kernels, does not match itself)
-            if b"import " b"numba" in text or b"from " b"numba" in text:
-                found.append(path)
+                if b"njit" in fh.read():
+                    found.append(path)
     return found
 
 

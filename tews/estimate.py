@@ -104,12 +104,13 @@ PRESETS = ("screening", "standard", "high")  # coarse to fine
 # Error bands per preset: the smallest and largest headline error (%) of the reference cases.
 # 1D (stoker, ritter, thacker, synolakis, carrier-greenspan, watts-c2 with its gauge-series RMS)
 # run at that preset from the case's base resolution, as measured by `tews bench study`
-# (benchmarks/results/study.md, presets table); 2D (radial-dam-break 1.0-1.5 %, thacker-2d 1.5 %,
-# dam-break-structure force RMS 20.4 %, conical-island mean run-up 24.5 % at 0.05 m) at their
-# validated resolutions (README, 2D table), for `standard` only: the 2D presets have not been
-# studied. Copied by hand when the solver changes.
+# (benchmarks/results/study.md, presets table); 2D (radial-dam-break 1.0-1.8 %, thacker-2d 1.8 %,
+# dam-break-structure force RMS 19.3 %, conical-island mean run-up 19.2 % at 0.05 m; the stable
+# kernels of tews.lattice, `tews validate`, 2026-12-17) at their validated resolutions (README,
+# 2D table), for `standard` only: the 2D presets have not been studied. Copied by hand when the
+# solver changes.
 ERROR_BAND_PCT = {"screening": (0.2, 7.4), "standard": (0.08, 3.3), "high": (0.044, 1.7)}
-ERROR_BAND_PCT_2D = {"standard": (1.0, 25.0)}
+ERROR_BAND_PCT_2D = {"standard": (1.0, 20.0)}
 
 
 # ------------------------------------------------------------------------------ resolution

@@ -304,3 +304,38 @@ def test_reindex_rebuilds_the_same_index(server, precomputed):
             assert again[key] == before_fc[key], key
     finally:
         srv.stop()
+
+
+def test_a_dask_task_runs_the_solver_on_the_threads_it_is_given(tmp_path, monkeypatch):
+    """A Dask worker does not know how many worker processes share its machine, so a task runs
+    Numba on TEWS_SOLVER_THREADS threads, one by default (not Numba's every core: N workers of
+    N threads wait for one another at each parallel region). The task's own thread is set: in
+    Numba the count is per thread. Run here in a thread of this process, as a Dask worker runs
+    it in one of its own, to the same NetCDF file on disk."""
+    import threading
+
+    import numba
+
+    from service.dask_executor import dask_task, task_solver_threads
+
+    monkeypatch.delenv("TEWS_SOLVER_THREADS", raising=False)
+    assert task_solver_threads() == 1
+    monkeypatch.setenv("TEWS_SOLVER_THREADS", "2")
+    assert task_solver_threads() == 2
+    monkeypatch.setenv("TEWS_SOLVER_THREADS", "one")
+    assert task_solver_threads() == 1
+    monkeypatch.delenv("TEWS_SOLVER_THREADS")
+    seen = {}
+
+    def task():
+        out = tmp_path / "r.nc"
+        seen["result"] = dask_task("j1", json.dumps(tiny()), str(out), None, "test", 60.0, 1.0,
+                                   0.05, 0.0)
+        seen["threads"] = numba.get_num_threads()
+        seen["file"] = out.exists()
+
+    worker = threading.Thread(target=task)
+    worker.start()
+    worker.join(300)
+    assert seen["result"]["outcome"] == "done", seen["result"]
+    assert seen["threads"] == 1 and seen["file"]

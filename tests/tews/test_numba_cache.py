@@ -18,12 +18,13 @@ def _tree(root, files):
         path.write_text(text)
 
 
-def test_the_key_follows_the_numba_modules_only(tmp_path):
-    _tree(tmp_path, {"core/a.py": "import numba\nX = 1\n", "core/b.py": "from numba import njit\n",
-                     "cli.py": "print('no jit here')\n", "core/__pycache__/junk.py": "numba\n"})
+def test_the_key_follows_the_kernel_modules_only(tmp_path):
+    _tree(tmp_path, {"core/a.py": "import numba\n@numba.njit\ndef f(): pass\n",
+                     "core/b.py": "from numba import njit\n",
+                     "cli.py": "import numba  # no kernel here\n", "core/__pycache__/junk.py": "njit\n"})
     key = _cache.source_key(str(tmp_path))
-    (tmp_path / "cli.py").write_text("print('still no jit')\n")
-    (tmp_path / "core/__pycache__/junk.py").write_text("numba changed\n")
+    (tmp_path / "cli.py").write_text("import numba  # still no kernel\n")
+    (tmp_path / "core/__pycache__/junk.py").write_text("njit changed\n")
     assert _cache.source_key(str(tmp_path)) == key  # neither file is a jitted source
     (tmp_path / "core/b.py").write_text("from numba import njit\nY = 2\n")
     changed = _cache.source_key(str(tmp_path))
