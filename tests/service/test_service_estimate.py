@@ -98,7 +98,9 @@ def test_2d_submission_and_a_deadline_are_estimated(server):
     est = server.submit(sc)["estimate"]
     assert est["available"] and est["dim"] == 2 and est["n_particles"] > 0
     assert est["error_band_pct"] is not None  # the 2D validation band (standard)
-    assert est["basis"]["unit_costs"]["note"].startswith("2D wendland")
+    from tews.lattice import CASE_KERNEL_2D
+
+    assert est["basis"]["unit_costs"]["note"].startswith(f"2D {CASE_KERNEL_2D[0]}")
     tight = _case("stoker", spacing=0.05)
     tight["name"] = "estimate-deadline"
     tight["numerics"]["deadline_s"] = 1e-6

@@ -157,7 +157,7 @@ def test_wall_over_cpu_follows_the_load(cal):
 def test_2d_estimate_and_error_band(cal):
     e = estimate(get_case("radial-dam-break", spacing=0.08), cal)
     assert e["dim"] == 2 and e["error_band_pct"] == list(E.ERROR_BAND_PCT_2D["standard"])
-    assert e["basis"]["unit_costs"]["note"].startswith("2D wendland")
+    assert e["basis"]["unit_costs"]["note"].startswith("2D quintic")  # tews.lattice's choice
     e = estimate(get_case("dam-break-structure", spacing=0.04, duration=0.2), cal)
     assert e["basis"]["features"]["n_boundary_particles"] > 0
     assert e["basis"]["unit_costs"]["s_per_boundary_particle_step"] >= 0
