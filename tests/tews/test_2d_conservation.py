@@ -54,20 +54,24 @@ def test_mass_and_momentum_to_round_off(correction):
     assert run.stats[ig.S_REFLECT] == 0
 
 
-def test_results_independent_of_thread_count():
-    scenario = load_scenario(_blob(True))
+def _on_one_and_two_threads(scenario, t_end: float) -> list:
+    """The runs of ``scenario`` to ``t_end`` on 1 and on 2 threads."""
     before = numba.get_num_threads()
-    states = []
+    runs = []
     try:
         for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
             numba.set_num_threads(threads)
             run = build_run_2d(scenario)
             accelerations(run)
-            advance(run, 0.08)
-            states.append(run.state[:, :run.n].copy())
+            advance(run, t_end)
+            runs.append(run)
     finally:
         numba.set_num_threads(before)
-    a, b = states
+    return runs
+
+
+def test_results_independent_of_thread_count():
+    a, b = (r.state[:, :r.n] for r in _on_one_and_two_threads(load_scenario(_blob(True)), 0.08))
     assert a.shape == b.shape
     rows = [ig.X, ig.Y, ig.U, ig.V, ig.DEPTH, ig.H]
     scale = np.abs(a[rows]).max(axis=1, keepdims=True)
@@ -85,22 +89,11 @@ def test_results_independent_of_thread_count_with_parallel_step_loops():
     raw = throughput_scenario_2d(30_000, 6)
     raw["numerics"].update(dt=None, cfl=0.25, gradient_correction=True)
     scenario = load_scenario(raw)
-    before = numba.get_num_threads()
-    states = []
-    try:
-        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-            numba.set_num_threads(threads)
-            run = build_run_2d(scenario)
-            assert run.n >= PARALLEL_LOOPS
-            accelerations(run)
-            advance(run, scenario.duration)
-            states.append((run.state[:, :run.n].copy(), run.steps, run.stats.copy()))
-    finally:
-        numba.set_num_threads(before)
-    (a, steps_a, stats_a), (b, steps_b, stats_b) = states
-    assert steps_a == steps_b >= 3
-    assert np.array_equal(a, b)
-    assert np.array_equal(stats_a, stats_b)
+    a, b = _on_one_and_two_threads(scenario, scenario.duration)
+    assert a.n0 >= PARALLEL_LOOPS
+    assert a.steps == b.steps >= 3
+    assert np.array_equal(a.state[:, :a.n], b.state[:, :b.n])
+    assert np.array_equal(a.stats, b.stats)
 
 
 def test_walls_and_structure_stay_watertight_in_the_dam_break():
