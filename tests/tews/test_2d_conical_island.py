@@ -129,8 +129,9 @@ def test_runup_around_the_island_against_the_lab_on_average(full_case):
     """Spacing 0.05 m, the quintic at h_factor 1.25 (tews.lattice): mean |relative error| over
     the lab's 24 angles 0.192, 13 of 24 within 20 % (wendland 1.3, the kernel before
     2026-12-17, outside its stable window: 0.234, 7 of 24; wendland 0.96: 0.243, 12 of 24;
-    benchmarks/results/kernel_choice.md). The pass is narrow and was seen before the kernel was
-    chosen (tews.lattice says on what grounds it was)."""
+    benchmarks/results/kernel_choice.md; 15.4 % at 0.1 m, 19.8 % at 0.07 m). The pass is
+    narrow and was seen before the kernel was chosen (tews.lattice says on what grounds it
+    was)."""
     m = cases2d.conical_island_metrics(full_case, "B")
     assert m["mean_relative_error"] <= 0.20, m
 
