@@ -58,15 +58,22 @@ def _ratio(sc, cal):
         statistics.median(steps), e
 
 
+RECALIBRATIONS = 2  # against a shared machine's swings (below); the bound stays 1.5
+
+
 @pytest.mark.parametrize("case,ov", SCENARIOS, ids=[c for c, _ in SCENARIOS])
 def test_prediction_within_factor_1_5(case, ov, cal):
     sc = load_scenario(get_case(case, **ov))
     ratio, predicted, measured, steps, e = _ratio(sc, cal)
-    if not 1 / 1.5 <= ratio <= 1.5:
+    for attempt in range(RECALIBRATIONS):
+        if 1 / 1.5 <= ratio <= 1.5:
+            break
         # the machine is shared: what the other core does changes this core's speed (its
         # hyperthread sibling) between the calibration and the runs. A worker recalibrates when
-        # idle; so does the test, once, and measures again: a wrong model fails twice.
-        print(f"{case}: {ratio:.2f} with the calibration of the module's start; recalibrating")
+        # idle; so does the test, and measures again: a wrong model fails every time. Seen on
+        # 2026-12-17 (CI of a clean checkout): stoker at 0.50, then 1.75 after one
+        # recalibration, as the shared host's speed swung; it passed in the three runs before.
+        print(f"{case}: {ratio:.2f} with calibration {attempt}; recalibrating")
         ratio, predicted, measured, steps, e = _ratio(sc, E.local_calibration(refresh=True))
     print(f"{case}: predicted/measured = {ratio:.2f} (steps measured/predicted "
           f"{steps:.2f}, {e['basis']['steps']['method']})")
