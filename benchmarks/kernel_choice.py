@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import sys
@@ -68,7 +67,7 @@ DBS_CHOICES = (("johnson", 1.3), ("johnson", 1.18))
 def window_edge(kernel: str, h_factor: float) -> tuple[float, tuple[float, float]]:
     """(signed distance to the nearest edge of a stable window, that window): > 0 inside (the
     distance to the nearer of its ends), < 0 outside (to the nearest end of any window)."""
-    from tews.setup2d import SQUARE_LATTICE_STABLE
+    from tews.lattice import SQUARE_LATTICE_STABLE
 
     best = None
     for lo, hi in SQUARE_LATTICE_STABLE[kernel]:
@@ -137,7 +136,7 @@ def run_check(case: str, kernel: str, h_factor: float, spacing: float, quick: bo
               repeat: int = 1) -> dict:
     """The case's check with this kernel and h_factor, ``repeat`` times: the rows of the first
     (``same_rows``: whether every repeat gave the same values), the median loop wall time."""
-    from tews.setup2d import square_lattice_stable
+    from tews.lattice import square_lattice_stable
 
     kw = {"spacing": spacing}
     if quick and case == "enet-grilli":
@@ -341,7 +340,7 @@ def _spacing_table(study: list[dict]) -> list[str]:
 
 def report(header: str, runs: list[dict], study: list[dict]) -> str:
     lines = [header, ""]
-    lines += ["Windows (tews.setup2d.SQUARE_LATTICE_STABLE): quintic 0.85-0.94, 1.20-1.31; "
+    lines += ["Windows (tews.lattice.SQUARE_LATTICE_STABLE): quintic 0.85-0.94, 1.20-1.31; "
               "wendland 0.90-1.02 (thin: 1.38-1.39, 1.98-2.01, 2.43-2.48); johnson 1.12-1.25 "
               "(thin ones above); the distance to the nearest window edge is in h_factor, "
               "+ inside a window, - outside."]
@@ -370,7 +369,7 @@ def main(argv=None) -> int:
                     help="skip the untimed coarse pass that compiles / loads every case's and "
                          "kernel's Numba code before the measured runs")
     args = ap.parse_args(argv)
-    from tews.bench.study import machine
+    from tews.bench.study import machine, write_results
     from tews.simulation2d import _compile_once
 
     t_start = time.perf_counter()
@@ -416,15 +415,11 @@ def main(argv=None) -> int:
               "that compiles every case's and kernel's code first). Wall times are the stepping "
               f"loop's (`wall_time_s`), the median of {args.repeat} run(s) (the machine is "
               "shared: compare ratios; the process CPU time is less sensitive to the load).")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "kernel_choice.json").write_text(json.dumps(
-        {"header": header, "total_s": total, "warmup_s": warm, "quick": args.quick,
-         "thread_wait": tews.thread_wait_policy(), "runs": runs,
-         "dam_break_spacing_study": study}, indent=1, default=float))
-    md = report(header, runs, study)
-    (out / "kernel_choice.md").write_text(md)
-    print(md)
+    write_results(args.out, "kernel_choice",
+                  {"header": header, "total_s": total, "warmup_s": warm, "quick": args.quick,
+                   "thread_wait": tews.thread_wait_policy(), "runs": runs,
+                   "dam_break_spacing_study": study},
+                  report(header, runs, study), default=float)
     return 0
 
 

@@ -27,7 +27,6 @@ Writes ``lattice_cases.md`` and ``lattice_cases.json``. About 4 min on 2 cores.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -114,7 +113,7 @@ def still_twin(case: str, sc: dict, times) -> dict:
         j_rms, j_max = jitter(run, spacing, DEEP[case])
         rows.append({"t": float(t), "jitter_rms": j_rms, "jitter_max": j_max,
                      "deep_max_speed": float(speed[deep].max())})
-    from tews.setup2d import square_lattice_stable
+    from tews.lattice import square_lattice_stable
 
     return {"series": rows, "wall_s": time.perf_counter() - t0,
             "lattice_stable": int(square_lattice_stable(scn.numerics.kernel,
@@ -252,7 +251,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", nargs="+", default=["conical-island", "enet-grilli",
                                                    *CHECKS])
     args = ap.parse_args(argv)
-    from tews.bench.study import machine
+    from tews.bench.study import machine, write_results
     from tews.simulation2d import _compile_once
 
     _compile_once()
@@ -261,13 +260,8 @@ def main(argv=None) -> int:
     header = (f"Produced by `benchmarks/lattice_cases.py` on {machine()}, "
               f"{time.strftime('%Y-%m-%d')}. Wall times are the stepping loop's (the machine is "
               "shared: compare ratios).")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "lattice_cases.json").write_text(json.dumps(
-        {"header": header, "runs": rows, "checks": checks}, indent=1))
-    md = report(rows, header, checks)
-    (out / "lattice_cases.md").write_text(md)
-    print(md)
+    write_results(args.out, "lattice_cases", {"header": header, "runs": rows, "checks": checks},
+                  report(rows, header, checks))
     return 0
 
 

@@ -47,7 +47,6 @@ Writes ``lattice_stability.json`` (every run's series and fit, the theory's rate
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -432,7 +431,7 @@ def main(argv=None) -> int:
     ap.add_argument("--roundoff", action="store_true",
                     help="also run the 0.1 grid from rest, round-off the only perturbation")
     args = ap.parse_args(argv)
-    from tews.bench.study import machine
+    from tews.bench.study import machine, write_results
     from tews.simulation2d import _compile_once
 
     _compile_once()
@@ -440,19 +439,15 @@ def main(argv=None) -> int:
     flags = "".join(f" --{f}" for f in ("quick", "roundoff") if getattr(args, f))
     header = (f"Produced by `benchmarks/lattice_stability.py{flags}` on {machine()}, "
               f"{time.strftime('%Y-%m-%d')}.")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     rates = res["theory"]
-    (out / "lattice_stability.json").write_text(json.dumps(
-        {"header": header, "t_dimless": T_DIMLESS, "seed_m_s": SEED,
-         "theory_stable_below": THEORY_STABLE,
-         "windows_theory": {k: theory_windows(k, rates) for k in KERNELS},
-         "windows_seeded": {k: measured_windows(res["runs"], k) for k in KERNELS},
-         "theory": {k: {f"{h:.2f}": rates[(k, h)] for h in H_FINE} for k in KERNELS},
-         "runs": res["runs"]}, separators=(",", ":")) + "\n")
-    md = report(res, header)
-    (out / "lattice_stability.md").write_text(md)
-    print(md)
+    write_results(args.out, "lattice_stability",
+                  {"header": header, "t_dimless": T_DIMLESS, "seed_m_s": SEED,
+                   "theory_stable_below": THEORY_STABLE,
+                   "windows_theory": {k: theory_windows(k, rates) for k in KERNELS},
+                   "windows_seeded": {k: measured_windows(res["runs"], k) for k in KERNELS},
+                   "theory": {k: {f"{h:.2f}": rates[(k, h)] for h in H_FINE} for k in KERNELS},
+                   "runs": res["runs"]},
+                  report(res, header), indent=None, separators=(",", ":"))
     return 0
 
 

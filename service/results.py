@@ -83,7 +83,7 @@ def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0
             out[key] = _f(attrs[key])
     if "tews_version" in attrs:
         out["tews_version"] = str(attrs["tews_version"])
-    if "lattice_stable" in attrs:  # 2D: tews.setup2d.square_lattice_stable
+    if "lattice_stable" in attrs:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(attrs["lattice_stable"])
     for key in ("max_runup", "min_runup"):
         out[key] = _f(ds[key].values) if key in ds else None

@@ -127,7 +127,7 @@ def summarize(ds, path=None) -> dict:
         "min_depth_m": a.get("min_depth_m"),
         "effects_ran": a.get("effects_ran", ""),
     }
-    if "lattice_stable" in a:  # 2D: tews.setup2d.square_lattice_stable
+    if "lattice_stable" in a:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(a["lattice_stable"])
     if "max_runup" in ds and ds["max_runup"].ndim == 0:  # 1D: one shoreline
         out["max_runup_m"] = float(ds["max_runup"])

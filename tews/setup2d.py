@@ -25,9 +25,8 @@ unstable: still water on a flat bed does not stay still. Round-off grows as e^(s
 sigma = r sqrt(g d) / spacing with r up to 0.85 (mostly 0.01-0.3), rows (or columns) sliding
 alternately until the lattice rearranges toward a hexagonal one (0.06-0.2 m/s, 5-10 mm of
 surface noise).
-``SQUARE_LATTICE_STABLE`` (tews.lattice, re-exported here) holds the windows of h_factor where
-it is stable; ``square_lattice_stable`` is what a 2D result's ``lattice_stable`` attribute
-records.
+tews.lattice holds the windows of h_factor where it is stable (``SQUARE_LATTICE_STABLE``);
+``square_lattice_stable`` is what a 2D result's ``lattice_stable`` attribute records.
 """
 from __future__ import annotations
 
@@ -38,10 +37,7 @@ import numpy as np
 
 from tews.core.bed2d import bed_arrays_2d, bed_fields_2d
 from tews.core.kernels import KERNEL_IDS, SUPPORT, kernel_w
-from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
 from tews.scenario import Scenario
-
-__all__ = ["SQUARE_LATTICE_STABLE", "square_lattice_stable", "layout_2d"]
 
 DRY_DEPTH = 1e-9
 

@@ -23,7 +23,7 @@ from one output time to the next and lets each writer record what the scenario a
 
 Attributes are the 1D ones (``dim`` = 2), with mass/energy/momentum diagnostics, and
 ``lattice_stable`` (1 or 0): whether the scenario's kernel and h_factor are in a window where
-still water on the square lattice stays still (tews.setup2d.square_lattice_stable). Outside one
+still water on the square lattice stays still (tews.lattice.square_lattice_stable). Outside one
 the run goes ahead; ``simulate_2d`` and ``resume_2d`` warn (RuntimeWarning) and ``tews run``
 says so in its summary.
 
@@ -61,7 +61,8 @@ from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs.sample2d import sample_points_2d
 from tews.scenario import Scenario, load_scenario
-from tews.setup2d import SQUARE_LATTICE_STABLE, layout_2d, square_lattice_stable
+from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
+from tews.setup2d import layout_2d
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state

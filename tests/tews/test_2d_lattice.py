@@ -13,7 +13,7 @@ import warnings
 import pytest
 
 from tews.cli import format_summary, summarize
-from tews.setup2d import square_lattice_stable
+from tews.lattice import square_lattice_stable
 from tews.simulation import simulate
 
 

@@ -215,6 +215,16 @@ def machine() -> str:
             f"{platform.release()}, Python {platform.python_version()}")
 
 
+def write_results(out: str | Path, stem: str, data: dict, md: str, **dumps) -> None:
+    """OUT/stem.json (``json.dumps(data, **dumps)``, indent 1 unless told) and OUT/stem.md,
+    the md printed too: how the benchmark scripts leave their figures."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{stem}.json").write_text(json.dumps(data, **({"indent": 1} | dumps)))
+    (out / f"{stem}.md").write_text(md)
+    print(md)
+
+
 def pareto(points: list[Point]) -> set[int]:
     """ids of the points no other point beats in both error and wall time."""
     ok = sorted((p for p in points if p.ok and math.isfinite(p.error) and math.isfinite(p.wall_s)),

@@ -55,8 +55,9 @@ CELL_DIVISIONS = 2.0  # cells per support radius (see above)
 # on any number of threads; a few per thread for balance.
 N_CHUNKS = 4
 
-# The O(n) loops around them (the step's kick, drift, first guess and checks, the copies into
-# the extended arrays, the chunk buffers' sum) are cut into STEP_CHUNKS chunks and run in
+# The O(n) loops around them (the step's kick, drift, first guess, checks and next CFL step,
+# the copies into the extended arrays, the wall guard, the cells' reach, the pair buffers'
+# zeroing, image counts and sum) are cut into STEP_CHUNKS chunks and run in
 # parallel only from PARALLEL_LOOPS points up: waking the threads costs 5-170 us per parallel
 # region (tews.thread_wait_policy), more than all of these loops take at a few thousand points
 # (the dam break on the column, 3,800 points with images: about 40 us a step together), while

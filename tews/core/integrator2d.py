@@ -402,7 +402,7 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 @nb.njit(cache=True)
 def cfl_step_2d(state, n, gravity, cfl):
     """cfl times min_i min(h_i / (c_i + |v_i|), sqrt(h_i / |a_i|)) (the module docstring)."""
-    return cfl * _measure_range(state, 0, n, 0.0, False, gravity)[2]
+    return cfl * kick_step(state, n, 0.0, False, gravity)[2]
 
 
 @nb.njit(cache=True, inline="always")

@@ -368,8 +368,9 @@ CASES.append(HardCase(
     "bore-on-column-2d", "2D: dam-break bore (0.3 m) hitting the square column, spacing 0.03 m, 1.5 s",
     _bore_on_column, Bounds(energy_growth=None, max_speed_m_s=2.0 * math.sqrt(G * 0.3) * 1.05),
     speed_note="2 sqrt(g d0) (+5 %)", extra=_column_extra,
-    energy_note="reported, not bounded: the 2D solver is being written (measured +1.7 % of |E0| "
-                "at one output time with 160 wall reflections, spacing 0.03 m)"))
+    energy_note="reported, not bounded: with the case's Johnson kernel at h_factor 1.3, +1.7 % of "
+                "|E0| at one output time with 160 wall reflections; at 1.18 (since 2026-12-17) "
+                "the energy only falls and no particle is reflected (spacing 0.03 m)"))
 
 
 def _lake_2d(kernel: str = "quintic", h_factor: float = 1.3, flat: bool = False) -> Callable[[], dict]:
