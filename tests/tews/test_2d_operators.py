@@ -233,16 +233,18 @@ def test_depth_solve_on_a_random_cloud_is_the_brute_force_sum(seed):
     assert np.allclose(einv_a * ea, 1.0, rtol=1e-15, atol=0)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_cell_reach_dilation_is_the_window_maximum(seed):
+@pytest.mark.parametrize("seed,nx,ny", [(0, 37, 23), (1, 37, 23), (2, 37, 23), (3, 5, 40),
+                                        (4, 3, 2), (5, 1, 9)])
+def test_cell_reach_dilation_is_the_window_maximum(seed, nx, ny):
     """cell_reach's dilated ring is the maximum of the per-cell rings over the (2K + 1)^2 block
     around each cell (K the largest ring), clipped at the grid's edges: checked against NumPy on
-    random h, including a few large h (K of several cells) and empty cells."""
+    random h, including a few large h (K of several cells), empty cells, and grids narrower
+    than the window (the running maximum's padding)."""
     from tews.core.cells import cell_reach
 
     rng = np.random.default_rng(seed)
-    nx, ny, kappa, c = 37, 23, 2.0, 0.05
-    counts = rng.integers(0, 4, nx * ny)
+    kappa, c = 2.0, 0.05
+    counts = rng.integers(0 if nx * ny > 50 else 1, 4, nx * ny)
     start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     h = rng.uniform(0.005, 0.03, int(start[-1]))
     h[rng.choice(h.size, 4, replace=False)] = rng.uniform(0.05, 0.2, 4)

@@ -7,12 +7,23 @@ sign: no flow through the wall, the same ghost treatment as the 1D solver) and c
 ``open`` side (zero normal gradient: water leaves without a reflection, and a particle that
 crosses an open side is removed and its volume counted as outflow).
 
-Reach. An image of i interacts with a real j when their distance is below kappa max(h_i, h_j),
-and that distance is at least the sum of their distances to the side. So the images needed are
-those of particles closer to the side than kappa max(h_i, H_side) with H_side the largest h of
-the particles that themselves reach the side (within kappa h_j of it). A 20 % margin covers the
-growth of h during the depth solve that follows (the cell walk of the depth solve is exact in
-h; only the set of images is fixed per step).
+Reach. An image of i interacts with a real j when their distance is below kappa max(h_i, h_j).
+That distance is at least the sum of their distances to the side, and at least their distance
+along it. So i needs an image when it is closer to the side than kappa h_i (its own reach), or
+than kappa h_j for a j with h_j > h_i that itself reaches the side (within kappa h_j of it) and
+lies within kappa h_j of i along the side. The second term is local: each side is cut into
+SIDE_BINS bins along its length, a bin keeps the largest h of the particles in it that reach
+the side, and a bin's ``cover`` is the largest of those over the bins within that h's reach
+(``_side_reach``; exact in the bound, as a bin's extent only widens it). A 20 % margin (MARGIN,
+on both distances) covers the growth of h during the depth solve that follows (the cell walk of
+the depth solve is exact in h; only the set of images is fixed per step).
+
+Until 2026-12-17 the second term was one value per side, the largest h of every particle
+reaching it: in the dam break on the column the thin wet bed's few particles of h ~0.06 m
+mirrored every particle within 0.14 m of the side walls along the whole tank, 1,360 images for
+2,673 particles. An image beyond every partner's reach adds nothing to any sum (the kernels are
+zero there), so the local cover changes which points are sorted, not what is summed: results
+move by round-off (the cells' box and so the summation order change).
 
 Images are tagged by ``code``: bit 0 mirrored in x, bit 1 mirrored in y, bit 2 u negated,
 bit 3 v negated. The Bonet-Lok matrix of an image is the parent's with its off-diagonal terms
@@ -20,32 +31,63 @@ negated once per mirror.
 """
 from __future__ import annotations
 
+import math
+
 import numba as nb
+import numpy as np
 
 from tews.core.cells import PARALLEL_LOOPS, STEP_CHUNKS, chunk_span
 
 MARGIN = 1.2
+SIDE_BINS = 64  # bins along each side for the local reach (module docstring)
 SIDE_XLO, SIDE_XHI, SIDE_YLO, SIDE_YHI = range(4)
+
+
+@nb.njit(cache=True, inline="always")
+def _side_bin(coord, lo, inv_w):
+    """The bin of an along-side coordinate (clamped: a particle may sit an ulp outside)."""
+    b = int((coord - lo) * inv_w)
+    return min(max(b, 0), SIDE_BINS - 1)
 
 
 @nb.njit(cache=True)
 def _side_reach(x, y, h, n, bounds, kappa):
-    """H_side for the four sides (see module docstring)."""
-    hx_lo = 0.0
-    hx_hi = 0.0
-    hy_lo = 0.0
-    hy_hi = 0.0
+    """cover[side, bin] (module docstring): the largest h_j of the particles j reaching the
+    side whose reach MARGIN kappa h_j along it touches the bin. Sides: SIDE_XLO, SIDE_XHI (bins
+    along y), SIDE_YLO, SIDE_YHI (bins along x)."""
+    binmax = np.zeros((4, SIDE_BINS))
+    wy = (bounds[3] - bounds[2]) / SIDE_BINS
+    wx = (bounds[1] - bounds[0]) / SIDE_BINS
+    inv_wy = 1.0 / wy
+    inv_wx = 1.0 / wx
     for i in range(n):
-        r = MARGIN * kappa * h[i]
+        hi = h[i]
+        r = MARGIN * kappa * hi
         if x[i] - bounds[0] < r:
-            hx_lo = max(hx_lo, h[i])
+            b = _side_bin(y[i], bounds[2], inv_wy)
+            binmax[SIDE_XLO, b] = max(binmax[SIDE_XLO, b], hi)
         if bounds[1] - x[i] < r:
-            hx_hi = max(hx_hi, h[i])
+            b = _side_bin(y[i], bounds[2], inv_wy)
+            binmax[SIDE_XHI, b] = max(binmax[SIDE_XHI, b], hi)
         if y[i] - bounds[2] < r:
-            hy_lo = max(hy_lo, h[i])
+            b = _side_bin(x[i], bounds[0], inv_wx)
+            binmax[SIDE_YLO, b] = max(binmax[SIDE_YLO, b], hi)
         if bounds[3] - y[i] < r:
-            hy_hi = max(hy_hi, h[i])
-    return hx_lo, hx_hi, hy_lo, hy_hi
+            b = _side_bin(x[i], bounds[0], inv_wx)
+            binmax[SIDE_YHI, b] = max(binmax[SIDE_YHI, b], hi)
+    cover = np.zeros((4, SIDE_BINS))
+    for side in range(4):
+        inv_w = inv_wy if side < 2 else inv_wx
+        for b in range(SIDE_BINS):
+            hb = binmax[side, b]
+            if hb == 0.0:
+                continue
+            # a point within MARGIN kappa hb of one in bin b lies at most ceil(that / w)
+            # bins away
+            k = int(math.ceil(MARGIN * kappa * hb * inv_w))
+            for c in range(max(b - k, 0), min(b + k, SIDE_BINS - 1) + 1):
+                cover[side, c] = max(cover[side, c], hb)
+    return cover
 
 
 @nb.njit(cache=True)
@@ -56,8 +98,10 @@ def build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, tsrc, tcode):
     If the arrays are too short the count is still returned (the caller grows and retries).
     """
     cap = tx.shape[0]
-    hx_lo, hx_hi, hy_lo, hy_hi = _side_reach(x, y, h, n, bounds, kappa)
+    cover = _side_reach(x, y, h, n, bounds, kappa)
     x_lo, x_hi, y_lo, y_hi = bounds[0], bounds[1], bounds[2], bounds[3]
+    inv_wy = SIDE_BINS / (y_hi - y_lo)
+    inv_wx = SIDE_BINS / (x_hi - x_lo)
     for i in range(n):
         if i < cap:
             tx[i] = x[i]
@@ -67,25 +111,27 @@ def build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, tsrc, tcode):
     k = n
     for i in range(n):
         hi = h[i]
+        by = _side_bin(y[i], y_lo, inv_wy)
+        bx = _side_bin(x[i], x_lo, inv_wx)
         mx = 0
         my = 0
         gx = 0.0
         gy = 0.0
         negu = 0
         negv = 0
-        if x[i] - x_lo < MARGIN * kappa * max(hi, hx_lo):
+        if x[i] - x_lo < MARGIN * kappa * max(hi, cover[SIDE_XLO, by]):
             mx = 1
             gx = 2.0 * x_lo - x[i]
             negu = is_wall[SIDE_XLO]
-        elif x_hi - x[i] < MARGIN * kappa * max(hi, hx_hi):
+        elif x_hi - x[i] < MARGIN * kappa * max(hi, cover[SIDE_XHI, by]):
             mx = 1
             gx = 2.0 * x_hi - x[i]
             negu = is_wall[SIDE_XHI]
-        if y[i] - y_lo < MARGIN * kappa * max(hi, hy_lo):
+        if y[i] - y_lo < MARGIN * kappa * max(hi, cover[SIDE_YLO, bx]):
             my = 1
             gy = 2.0 * y_lo - y[i]
             negv = is_wall[SIDE_YLO]
-        elif y_hi - y[i] < MARGIN * kappa * max(hi, hy_hi):
+        elif y_hi - y[i] < MARGIN * kappa * max(hi, cover[SIDE_YHI, bx]):
             my = 1
             gy = 2.0 * y_hi - y[i]
             negv = is_wall[SIDE_YHI]

@@ -164,7 +164,11 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, rin
     """cell_hmax[c] = max h in c, ring[c] = ceil(kappa cell_hmax / cell side), dilated = max of
     ring over the K-block (in parallel from PARALLEL_LOOPS points up).
 
-    Returns K, the largest ring.
+    The block maximum is separable (rows, then columns), and each pass is a running maximum
+    over windows of 2 K + 1 (``_window_max``): 3-4 operations per cell whatever K is, where
+    the direct loop over each window took 2 K + 1. Measured (dam break on the column at
+    t = 0.5 s, 3,913 cells, K = 6, one thread): 60 us a step with the direct loops, 6 % of the
+    step. Returns K, the largest ring.
     """
     if total >= PARALLEL_LOOPS:
         return _cell_reach_chunks(sorted_h, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring,
@@ -176,7 +180,7 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, rin
         return big
     tmp = np.empty(ncell, dtype=np.int64)
     _row_max_range(ring, tmp, nx, big, 0, ny)
-    _column_max_range(tmp, dilated, nx, ny, big, 0, ny)
+    _column_max_range(tmp, dilated, nx, ny, big, 0, nx)
     return big
 
 
@@ -196,7 +200,7 @@ def _cell_reach_chunks(sorted_h, cell_start, nx, ny, kappa, inv_c, cell_hmax, ri
         lo, hi = chunk_span(c, ny, STEP_CHUNKS)
         _row_max_range(ring, tmp, nx, big, lo, hi)
     for c in nb.prange(STEP_CHUNKS):
-        lo, hi = chunk_span(c, ny, STEP_CHUNKS)
+        lo, hi = chunk_span(c, nx, STEP_CHUNKS)
         _column_max_range(tmp, dilated, nx, ny, big, lo, hi)
     return big
 
@@ -217,26 +221,56 @@ def _rings_range(sorted_h, cell_start, kappa, inv_c, cell_hmax, ring, lo, hi):
 
 
 @nb.njit(cache=True, inline="always")
-def _row_max_range(ring, tmp, nx, big, row_lo, row_hi):
-    """The separable max filter of half-width big, along the rows row_lo .. row_hi - 1."""
-    for cy in range(row_lo, row_hi):
-        for cx in range(nx):
-            m = 0
-            for gx in range(max(cx - big, 0), min(cx + big, nx - 1) + 1):
-                m = max(m, ring[cy * nx + gx])
-            tmp[cy * nx + cx] = m
+def _window_max(src, dst, first, stride, count, big, line, fwd, bwd):
+    """dst[first + x stride] = max of src[first + g stride] over g in [x - big, x + big] (cut
+    to 0 .. count - 1), for x in 0 .. count - 1: van Herk's (1992) and Gil & Werman's (1993)
+    running maximum. The line is copied into ``line`` with big zeros each side (rings are
+    >= 0, so a zero changes no maximum), which makes every window exactly w = 2 big + 1 long;
+    ``fwd`` and ``bwd`` hold the maxima from the start of each block of w forward and from its
+    end backward, and a window [x, x + 2 big] of the padded line, which meets at most two
+    blocks, has the maximum max(bwd[x], fwd[x + 2 big]). The scratch arrays are at least
+    count + 2 big long."""
+    w = 2 * big + 1
+    length = count + 2 * big
+    for p in range(big):
+        line[p] = 0
+        line[length - 1 - p] = 0
+    for g in range(count):
+        line[big + g] = src[first + g * stride]
+    for b0 in range(0, length, w):
+        b1 = min(b0 + w, length)
+        m = line[b0]
+        fwd[b0] = m
+        for p in range(b0 + 1, b1):
+            m = max(m, line[p])
+            fwd[p] = m
+        m = line[b1 - 1]
+        bwd[b1 - 1] = m
+        for p in range(b1 - 2, b0 - 1, -1):
+            m = max(m, line[p])
+            bwd[p] = m
+    for x in range(count):
+        dst[first + x * stride] = max(bwd[x], fwd[x + 2 * big])
 
 
 @nb.njit(cache=True, inline="always")
-def _column_max_range(tmp, dilated, nx, ny, big, row_lo, row_hi):
-    """... then along the columns, for the rows row_lo .. row_hi - 1 of the result (row by
-    row in memory order)."""
+def _row_max_range(ring, tmp, nx, big, row_lo, row_hi):
+    """The separable max filter of half-width big, along the rows row_lo .. row_hi - 1."""
+    line = np.empty(nx + 2 * big, dtype=np.int64)
+    fwd = np.empty(nx + 2 * big, dtype=np.int64)
+    bwd = np.empty(nx + 2 * big, dtype=np.int64)
     for cy in range(row_lo, row_hi):
-        for cx in range(nx):
-            m = 0
-            for gy in range(max(cy - big, 0), min(cy + big, ny - 1) + 1):
-                m = max(m, tmp[gy * nx + cx])
-            dilated[cy * nx + cx] = m
+        _window_max(ring, tmp, cy * nx, 1, nx, big, line, fwd, bwd)
+
+
+@nb.njit(cache=True, inline="always")
+def _column_max_range(tmp, dilated, nx, ny, big, col_lo, col_hi):
+    """... then along the columns col_lo .. col_hi - 1."""
+    line = np.empty(ny + 2 * big, dtype=np.int64)
+    fwd = np.empty(ny + 2 * big, dtype=np.int64)
+    bwd = np.empty(ny + 2 * big, dtype=np.int64)
+    for cx in range(col_lo, col_hi):
+        _window_max(tmp, dilated, cx, nx, ny, big, line, fwd, bwd)
 
 
 @nb.njit(cache=True)
