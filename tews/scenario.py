@@ -195,14 +195,19 @@ class Landslide(Strict):
     measured ``motion``. The middle starts at horizontal x0 and moves to x0 + s(t) cos(slope).
     ``transfer``: ``tinti`` filters the bed motion seen by the water by 1 / cosh(k H)
     (Tinti et al. 2005), ``none`` passes it unchanged.
-    ``shape``: ``semi_ellipse`` (length b, thickness T) or ``truncated_cosine``
-    T (1 + cos(2 pi s / period)) / 2 for |s| <= length / 2, s along the slope (Zhou & Teng 2010).
+    ``shape``: ``semi_ellipse`` (length b, thickness T), ``truncated_cosine``
+    T (1 + cos(2 pi s / period)) / 2 for |s| <= length / 2, s along the slope (Zhou & Teng 2010),
+    or ``saucer``, the quasi-Gaussian slide of Enet & Grilli (2007, NTHMP BP3),
+    T / (1 - epsilon) (sech(C q) sech(C p) - epsilon) where positive, q = 2 s / length,
+    p = 2 (y - y0) / width (p = 0 in 1D), C = acosh(1 / epsilon); ``epsilon`` (default 0.717,
+    the lab slide's) sets how flat its edges are.
     """
 
-    shape: Literal["semi_ellipse", "truncated_cosine"] = "semi_ellipse"
+    shape: Literal["semi_ellipse", "truncated_cosine", "saucer"] = "semi_ellipse"
     length: PositiveFloat
     thickness: PositiveFloat
     period: PositiveFloat | None = None
+    epsilon: Annotated[float, Field(gt=0.0, lt=1.0)] | None = None
     x0: FiniteFloat
     slope_deg: Annotated[float, Field(gt=0.0, lt=90.0)]
     a0: PositiveFloat | None = None
@@ -216,8 +221,10 @@ class Landslide(Strict):
     def _kinematics(self):
         if self.shape == "truncated_cosine" and (self.period is None or self.period < self.length):
             raise ValueError("a truncated_cosine landslide needs period >= length")
-        if self.shape == "semi_ellipse" and self.period is not None:
+        if self.shape != "truncated_cosine" and self.period is not None:
             raise ValueError("period is only for shape truncated_cosine")
+        if self.shape != "saucer" and self.epsilon is not None:
+            raise ValueError("epsilon is only for shape saucer")
         if self.motion is None and (self.a0 is None or self.ut is None):
             raise ValueError("a landslide needs a0 and ut, or a measured motion")
         if self.motion is not None and (self.a0 is not None or self.ut is not None):

@@ -34,6 +34,9 @@ def test_saucer_volume_and_matched_slide():
     # the saucer formula (GeoClaw bp03 maketopo.py) gives the data README's 7.72e-3 m^3
     assert E.saucer_volume() == pytest.approx(E.SAUCER_VOLUME, rel=2e-3)
     sl = get_case("enet-grilli")["landslides"][0]
+    assert (sl["shape"], sl["length"], sl["width"], sl["epsilon"]) == (
+        "saucer", E.LENGTH, E.WIDTH, E.EPSILON)
+    sl = get_case("enet-grilli", shape="semi_ellipse")["landslides"][0]
     volume = math.pi ** 2 / 16 * sl["thickness"] * sl["length"] * sl["width"]
     assert volume == pytest.approx(E.SAUCER_VOLUME, rel=1e-3)
     assert sl["width"] / sl["length"] == pytest.approx(E.WIDTH / E.LENGTH, rel=1e-3)
@@ -42,6 +45,34 @@ def test_saucer_volume_and_matched_slide():
         top = E.X0[d] * math.tan(math.radians(E.SLOPE_DEG)) - E.THICKNESS / math.cos(
             math.radians(E.SLOPE_DEG))
         assert abs(top - d / 1000) < 2.5e-3, (d, top)
+
+
+def test_the_solvers_saucer_is_the_labs():
+    """The scenario model's saucer, as the solver lays it (the quadrature nodes of
+    tews.sources.landslide2d times the peak), has the lab slide's volume, and its point rise is
+    the formula of GeoClaw's bp03 maketopo.py on the slope (x scaled by cos(theta), the rise by
+    1 / cos(theta)); it is continuous: zero on its footprint's edge."""
+    from tews.scenario import load_scenario
+    from tews.simulation2d import build_run_2d
+    from tews.sources.landslide2d import slide_elevation_2d
+
+    run = build_run_2d(load_scenario(get_case("enet-grilli", spacing=0.08, x_max=3.0,
+                                                transfer="none")))
+    cos_t = math.cos(math.radians(E.SLOPE_DEG))
+    peak = E.THICKNESS / cos_t
+    assert run.slide_nodes.sum() * peak == pytest.approx(E.saucer_volume(), rel=5e-3)
+    state, sy = run.slide_buf, run.slides_y
+    x_c = state[0, 0]
+    c = math.acosh(1.0 / E.EPSILON)
+    for xi, yi in ((0.0, 0.0), (0.05, 0.1), (-0.12, -0.2), (0.15, 0.25), (0.19, 0.0)):
+        along = xi / cos_t  # the slide's own coordinate along the slope
+        want = peak / (1 - E.EPSILON) * max(
+            1 / (math.cosh(2 * c * along / E.LENGTH) * math.cosh(2 * c * yi / E.WIDTH))
+            - E.EPSILON, 0.0)
+        assert slide_elevation_2d(state, sy, x_c + xi, yi) == pytest.approx(want, abs=1e-12)
+    half = 0.5 * E.LENGTH * cos_t
+    assert slide_elevation_2d(state, sy, x_c + half * (1 - 1e-9), 0.0) < 1e-8 * peak
+    assert slide_elevation_2d(state, sy, x_c, 0.5 * E.WIDTH * (1 - 1e-9)) < 1e-8 * peak
 
 
 def test_motion_constants_refit_kinematics_file():
@@ -99,8 +130,10 @@ def test_small_run_makes_waves_at_the_gauges(small):
     sc, ds = small
     eta = {str(g): ds["eta"].sel(gauge=g).values for g in ds["gauge"].values}
     t = ds["time"].values
-    k = int(np.argmin(eta["g1"]))
-    assert eta["g1"][k] < -0.005 and 0.3 < t[k] < 0.7  # lab: -13.1 mm at 0.46 s
+    # the first trough (lab: -13.1 mm at 0.46 s); at this spacing a later one, at 1.15 s, is
+    # deeper (-10.3 mm with the saucer, -9.6 mm with the matched semi-ellipse)
+    k = int(np.argmin(np.where(t < 0.8, eta["g1"], np.inf)))
+    assert eta["g1"][k] < -0.005 and 0.3 < t[k] < 0.7
     for g in ("g2", "g3", "g4"):
         assert np.max(np.abs(eta[g])) > 5e-4, g
         assert np.max(np.abs(eta[g][t < 0.2])) < 5e-4, g  # nothing before the wave can arrive

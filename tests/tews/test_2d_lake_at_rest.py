@@ -124,21 +124,30 @@ def test_a_flat_bed_costs_no_bed_force_and_no_settling():
     assert ds.attrs["settle_steps"] == 0 and ds.attrs["settle_converged"] == 1
 
 
-def test_the_smoothed_slide_force_is_the_gradient_of_its_smoothed_rise():
+@pytest.mark.parametrize("shape", ["semi_ellipse", "saucer"])
+def test_the_smoothed_slide_force_is_the_gradient_of_its_smoothed_rise(shape):
     """A 2D slide acts by its kernel-smoothed rise zbar_s(x, h) (tews.sources.landslide2d): the
     force and the h-derivative are the exact derivatives of that one function (finite
     differences of the quadrature agree to 1e-6 relative), and the quadrature integrates the
-    slide's volume."""
+    slide's volume; for the semi-ellipse and for the saucer (Enet & Grilli 2007)."""
+    from tews.sources.landslide import SHAPE_CODES
     from tews.sources.landslide2d import (add_smoothed_slides_2d, slide_nodes_2d,
                                           smoothed_slide_rise_2d)
 
     kid = KERNEL_IDS["wendland"]
-    # one semi-elliptical slide: x_c 1.0, half footprint 0.15, peak 0.08, y0 0, width 0.5
-    state = np.array([[1.0, 0.15, 0.08, 0.0, 0.0]])
+    # one slide: x_c 1.0, half footprint 0.15, peak 0.08, y0 0, width 0.5 (saucer: eps 0.717)
+    eps = 0.717
+    state = np.array([[1.0, 0.15, 0.08, SHAPE_CODES[shape], eps if shape == "saucer" else 0.0]])
     sy, w = slide_nodes_2d(np.array([[0.0, 0.5]]), state, h_min=0.026)
     vol = 0.08 * w.sum()
-    # separable: the mean of sqrt(1 - q^2) over [-1, 1] is pi / 4, in x and in y
-    exact = 0.08 * 0.3 * 0.5 * (math.pi / 4) ** 2
+    if shape == "semi_ellipse":  # separable: the mean of sqrt(1 - q^2) over [-1, 1] is pi / 4
+        mean = (math.pi / 4) ** 2
+    else:  # the mean of (sech(C q) sech(C p) - eps)+ / (1 - eps) over the square, midpoints
+        c = math.acosh(1 / eps)
+        q = -1 + (np.arange(4000) + 0.5) / 2000
+        sech = 1 / np.cosh(c * q)
+        mean = np.clip(np.outer(sech, sech) - eps, 0, None).mean() / (1 - eps)
+    exact = 0.08 * 0.3 * 0.5 * mean
     assert abs(vol - exact) < 2e-3 * exact
     pts = np.array([[1.0, 0.0], [1.14, 0.05], [1.16, -0.2], [0.9, 0.26], [0.82, 0.0]])
     h = 0.034

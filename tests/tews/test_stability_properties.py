@@ -86,6 +86,8 @@ def valid_scenarios(draw):
         sc["landslides"] = [{"length": b, "thickness": thick, "x0": x0, "slope_deg": round(theta, 3),
                              "a0": round(draw(st.floats(0.5, 4.0)), 3),
                              "ut": round(draw(st.floats(0.2, 1.5)) * math.sqrt(9.81 * depth_mid), 4)}]
+        if draw(st.booleans()):  # Enet & Grilli's saucer instead of the semi-ellipse
+            sc["landslides"][0].update(shape="saucer", epsilon=round(draw(st.floats(0.2, 0.9)), 3))
         half = 0.5 * b * math.cos(math.radians(theta))
         assume(x0 - half > 0.0 and x0 + half < length)
     return sc
@@ -175,7 +177,7 @@ def invalid_scenarios(draw):
         "unknown_field", "negative_spacing", "nan", "gauge_outside", "region_outside",
         "bad_kernel", "bed_not_increasing", "bed_lengths", "duration", "dt_above_limit",
         "slide_outside", "snapshot_late", "coarse_spacing", "interval_order", "h_factor",
-        "cfl", "wall_kind", "two_d_fields"]))
+        "cfl", "wall_kind", "two_d_fields", "shape_parameter"]))
     b = BASE
     if kind == "unknown_field":
         where = draw(st.sampled_from([(), ("numerics",), ("water",), ("physics",), ("outputs",)]))
@@ -215,6 +217,14 @@ def invalid_scenarios(draw):
         return _set(b, ("numerics", "h_factor"), draw(st.floats(3.01, 50.0) | st.floats(-5.0, 0.79)))
     if kind == "cfl":
         return _set(b, ("numerics", "cfl"), draw(st.floats(1.01, 10.0) | st.floats(-1.0, 0.0)))
+    if kind == "shape_parameter":  # a parameter of another shape, or epsilon outside (0, 1)
+        slide = {"length": 1.0, "thickness": 0.1, "slope_deg": 10.0, "x0": 5.0, "a0": 1.0, "ut": 1.0}
+        slide.update(draw(st.sampled_from([
+            {"shape": "semi_ellipse", "epsilon": 0.5}, {"shape": "truncated_cosine", "period": 2.0,
+                                                        "epsilon": 0.5},
+            {"shape": "saucer", "period": 2.0}, {"shape": "saucer", "epsilon": 1.0},
+            {"shape": "saucer", "epsilon": 0.0}, {"shape": "saucer", "epsilon": -0.3}])))
+        return _set(b, ("landslides",), [slide])
     if kind == "wall_kind":
         return _set(b, ("walls",), {"x_min": draw(st.sampled_from(["mirror", "", "Wall"]))})
     return _set(b, ("structures",), [{"name": "s", "x": [1.0, 2.0], "y": [0.0, 1.0]}])

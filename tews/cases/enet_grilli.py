@@ -36,14 +36,22 @@ Where each number comes from (the benchmark PDF is not in the data folder):
   (residuals under 0.5 mm; the data README): a0 = s0 / t0^2, ut = s0 / t0.
 - Gauge series are in mm in the data files (GeoClaw's plotting reads them times 0.001).
 
-The slide of contract.md is a semi-ellipse in x times sqrt(1 - (2 (y - y0) / width)^2), not a
-saucer. Volume matching: keep the thickness T = 0.082 m (the benchmark's submergence d is that
-of the slide's top) and the aspect ratio w / b, and shrink length and width by one factor so
-the volume (pi^2 / 16) T b' w' equals the saucer's: factor 0.754, b' = 0.298 m, w' = 0.513 m.
-The matched slide also reproduces the saucer's centre-line sections (along 0.0192 against
-0.0204 m^2, across 0.0330 against 0.0351 m^2) and its RMS extents (0.074 / 0.078 m along,
-0.128 / 0.134 m across) to within 6 %. The 4 mm rail under the lab slide is not modelled
-(GeoClaw adds it to the thickness).
+The slide (``shape``): by default the lab's saucer itself (``"saucer"``, the scenario
+model's shape of that name with the lab's b, w, T and eps; from 2026-12-17). The option
+``"semi_ellipse"`` gives the contract's semi-ellipse in x times sqrt(1 - (2 (y - y0) /
+width)^2) that stood in for it before, volume matched: the thickness T = 0.082 m kept (the
+benchmark's submergence d is that of the slide's top) and the aspect ratio w / b, length and
+width shrunk by one factor so the volume (pi^2 / 16) T b' w' equals the saucer's: factor 0.754,
+b' = 0.298 m, w' = 0.513 m (centre-line sections along 0.0192 against 0.0204 m^2, across
+0.0330 against 0.0351 m^2, RMS extents within 6 %). Why the saucer: it is the lab's shape,
+and still water over it stays stiller. The semi-ellipse's square-root edges put the largest
+imbalance of the laid still water there, and it grows with resolution (the slide held, no
+settling: 1.0 / 1.6 m/s^2 at its downslope edge at spacing 0.04 / 0.02 m; the largest speed
+over the slide after 2 s 0.088 / 0.029 m/s), while the saucer meets the slope at a finite angle
+(0.50 m/s^2 at 0.04 m; at 0.02 m the largest imbalance is at the shoreline, not over the
+slide; 0.053 / 0.013 m/s after 2 s). Measured with /tmp scripts, enet-grilli cut at x = 3 m,
+the slide given the motion s = 0. The 4 mm rail under the lab slide is not modelled (GeoClaw
+adds it to the thickness).
 
 Simulated: the whole tank width (y in [-1.8, 1.8] m, walls on both sides and at the dry end;
 the scenario model asks a 2D slide to lie inside the domain, so the axis cannot be a mirror),
@@ -129,13 +137,20 @@ def gauge_positions(d: int = 61) -> dict:
 
 def scenario(name: str, d: int = 61, spacing: float = 0.02, duration: float = 3.0,
              x_max: float = X_MAX, end: str = "wall", transfer: str = "tinti",
-             gauge_dt: float = 0.01, **numerics) -> dict:
+             gauge_dt: float = 0.01, shape: str = "saucer", **numerics) -> dict:
     """The d (mm) experiment; ``x_max`` and ``end`` (``wall`` or ``open``) cut the tank
-    elsewhere (tests), the rest as in the module doc."""
+    elsewhere (tests), ``shape`` ``saucer`` (the lab's) or ``semi_ellipse`` (volume matched),
+    the rest as in the module doc."""
     if d not in X0:
         raise ValueError(f"d = {d!r} mm: the experiments are d = {', '.join(map(str, SUBMERGENCES))}")
     a0, ut = kinematics(d)
-    length, width = matched_footprint()
+    if shape == "saucer":
+        slide = {"shape": "saucer", "length": LENGTH, "width": WIDTH, "epsilon": EPSILON}
+    elif shape == "semi_ellipse":
+        length, width = matched_footprint()
+        slide = {"shape": "semi_ellipse", "length": round(length, 4), "width": round(width, 4)}
+    else:
+        raise ValueError(f"shape must be 'saucer' or 'semi_ellipse', not {shape!r}")
     # no settling: the damped still water over the slide finds no equilibrium (measured at
     # spacing 0.04: 0.05 m/s left after 3000 steps with the former centred-difference slide
     # force, 0.017 m/s with the smoothed slide, quintic 1.3 or 1.25; the cause over the slide
@@ -152,9 +167,9 @@ def scenario(name: str, d: int = 61, spacing: float = 0.02, duration: float = 3.
         "bed": {"kind": "slope", "x0": 0.0, "z0": 0.0, "slope_deg": SLOPE_DEG, "z_min": -DEPTH_FLOOR},
         "water": {"level": 0.0},
         "walls": {"x_min": "wall", "x_max": end, "y_min": "wall", "y_max": "wall"},
-        "landslides": [{"shape": "semi_ellipse", "length": round(length, 4), "thickness": THICKNESS,
-                        "width": round(width, 4), "x0": X0[d], "y0": 0.0, "slope_deg": SLOPE_DEG,
-                        "a0": round(a0, 4), "ut": round(ut, 4), "transfer": transfer}],
+        "landslides": [{**slide, "thickness": THICKNESS, "x0": X0[d], "y0": 0.0,
+                        "slope_deg": SLOPE_DEG, "a0": round(a0, 4), "ut": round(ut, 4),
+                        "transfer": transfer}],
         "physics": {"gravity": 9.81, "manning": 0.0, "viscosity": {"alpha": 0.05, "epsilon": 0.01}},
         "numerics": num,
         "duration": duration,

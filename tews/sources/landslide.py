@@ -25,10 +25,16 @@ while the kernel-scale difference is finite and O(h^2)-consistent where the shap
 Packed form for the jitted loop (one row per slide in ``slides``, float64):
   0 x0, 1 length b, 2 thickness T, 3 cos(theta), 4 s0 (or 0 for a table), 5 t0, 6 transfer (0/1),
   7 still level, 8 first index into the motion table, 9 number of table points,
-  10 shape (0 semi-ellipse, 1 truncated cosine), 11 cosine period along the slope.
+  10 shape (SHAPE_SEMI_ELLIPSE, SHAPE_COSINE, SHAPE_SAUCER), 11 the shape's parameter: the
+  cosine period along the slope, or the saucer's epsilon.
 
 ``truncated_cosine`` (Zhou & Teng 2010, NTHMP BP11): zeta = (T / cos theta) (1 + cos(2 pi s / L0)) / 2
 for |s| <= b / 2, s = (x - x_c) / cos(theta) the distance along the slope from the middle.
+
+``saucer`` (Enet & Grilli 2007, NTHMP BP3; the form of GeoClaw's bp03 set-up): zeta =
+(T / cos theta) / (1 - eps) (sech(C q) - eps) for |q| < 1, q = 2 s / b, C = acosh(1 / eps): in 1D
+the centre-line section of the 2D saucer (tews.sources.landslide2d). Unlike the other two it
+meets the slope at a finite angle, with no vertical tangent at its ends.
 The motion tables of all slides are concatenated in ``motion_t``, ``motion_s``.
 """
 from __future__ import annotations
@@ -41,6 +47,19 @@ import numpy as np
 from tews.core.bed import bed_elevation
 
 N_FIELDS = 12
+SHAPE_SEMI_ELLIPSE, SHAPE_COSINE, SHAPE_SAUCER = 0.0, 1.0, 2.0
+SHAPE_CODES = {"semi_ellipse": SHAPE_SEMI_ELLIPSE, "truncated_cosine": SHAPE_COSINE,
+               "saucer": SHAPE_SAUCER}
+SAUCER_EPSILON = 0.717  # Enet & Grilli (2007)'s lab slide
+
+
+def shape_parameter(slide) -> float:
+    """Row 11 of a packed slide: the cosine's period, the saucer's epsilon, else 0."""
+    if slide.shape == "truncated_cosine":
+        return float(slide.period)
+    if slide.shape == "saucer":
+        return float(slide.epsilon if slide.epsilon is not None else SAUCER_EPSILON)
+    return 0.0
 
 
 def pack_slides(scenario, bed_x, bed_z):
@@ -56,7 +75,7 @@ def pack_slides(scenario, bed_x, bed_z):
             ms.extend(s.motion.s)
         rows.append([s.x0, s.length, s.thickness, cos_t, s0, t0,
                      1.0 if s.transfer == "tinti" else 0.0, scenario.water.level, first, count,
-                     1.0 if s.shape == "truncated_cosine" else 0.0, s.period or 0.0])
+                     SHAPE_CODES[s.shape], shape_parameter(s)])
     slides = np.array(rows, dtype=np.float64).reshape(-1, N_FIELDS)
     return slides, np.array(mt + [0.0], dtype=np.float64), np.array(ms + [0.0], dtype=np.float64)
 
@@ -86,7 +105,8 @@ def slide_displacement(slides, k, motion_t, motion_s, t):
 @nb.njit(cache=True)
 def slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, out):
     """Per slide at time t: out[k] = (x_c, half footprint, peak thickness seen by the water,
-    shape, cosine period in x) (rows of 5)."""
+    shape, the shape's parameter in x: the cosine's period, the saucer's epsilon) (rows of
+    5)."""
     for k in range(slides.shape[0]):
         cos_t = slides[k, 3]
         x_c = slides[k, 0] + slide_displacement(slides, k, motion_t, motion_s, t) * cos_t
@@ -100,17 +120,28 @@ def slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, out):
         out[k, 1] = half
         out[k, 2] = peak
         out[k, 3] = slides[k, 10]
-        out[k, 4] = slides[k, 11] * cos_t
+        out[k, 4] = slides[k, 11] * cos_t if slides[k, 10] == SHAPE_COSINE else slides[k, 11]
 
 
 @nb.njit(cache=True, inline="always")
-def _zeta(x, x_c, half, peak, shape, period_x):
+def _zeta(x, x_c, half, peak, shape, param):
     q = (x - x_c) / half
     if q * q >= 1.0:
         return 0.0
-    if shape > 0.5:
-        return 0.5 * peak * (1.0 + math.cos(2.0 * math.pi * (x - x_c) / period_x))
+    if shape == SHAPE_COSINE:
+        return 0.5 * peak * (1.0 + math.cos(2.0 * math.pi * (x - x_c) / param))
+    if shape == SHAPE_SAUCER:
+        return peak * saucer_profile(q, 0.0, param)
     return peak * math.sqrt(1.0 - q * q)
+
+
+@nb.njit(cache=True, inline="always")
+def saucer_profile(q, p, eps):
+    """(sech(C q) sech(C p) - eps) / (1 - eps), floored at 0, C = acosh(1 / eps): the saucer at
+    unit peak, q and p the coordinates over the half length and half width (module doc)."""
+    c = math.log((1.0 + math.sqrt(1.0 - eps * eps)) / eps)  # acosh(1 / eps)
+    z = (1.0 / (math.cosh(c * q) * math.cosh(c * p)) - eps) / (1.0 - eps)
+    return z if z > 0.0 else 0.0
 
 
 @nb.njit(cache=True)

@@ -6,8 +6,10 @@ bed rise is the 1D profile times the cross-slope factor of contract.md,
 
     zeta(x, y, t) = zeta_1D(x, t) sqrt(1 - (2 (y - y0) / width)^2),   |y - y0| < width / 2,
 
-and the slide acts on the water as the bed does (tews.core.integrator2d.bed_forces): through
-its kernel-smoothed rise
+with the ``saucer`` (Enet & Grilli 2007) the one exception: its rise is
+(sech(C q) sech(C p) - eps) / (1 - eps) of the peak (tews.sources.landslide.saucer_profile),
+which is not a product of an x and a y section. The slide acts on the water as the bed does
+(tews.core.integrator2d.bed_forces): through its kernel-smoothed rise
 
     zbar_s(x, h, t) = int int zeta(x', t) W(|x - x'|, h) dx'
                     ~ sum_q w_q(t) W(|x - x_q(t)|, h),
@@ -35,6 +37,7 @@ import numba as nb
 import numpy as np
 
 from tews.core.kernels import kernel
+from tews.sources.landslide import SHAPE_COSINE, SHAPE_SAUCER, saucer_profile
 
 
 def pack_slides_y(scenario) -> np.ndarray:
@@ -43,14 +46,16 @@ def pack_slides_y(scenario) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
-def _zeta2(x, y, x_c, half, peak, y0, halfw, shape, period_x):
+def _zeta2(x, y, x_c, half, peak, y0, halfw, shape, param):
     q = (x - x_c) / half
     p = (y - y0) / halfw
     if q * q >= 1.0 or p * p >= 1.0:
         return 0.0
-    if shape > 0.5:  # truncated cosine along x (tews.sources.landslide)
-        return 0.5 * peak * (1.0 + math.cos(2.0 * math.pi * (x - x_c) / period_x)) * math.sqrt(
+    if shape == SHAPE_COSINE:  # truncated cosine along x (tews.sources.landslide)
+        return 0.5 * peak * (1.0 + math.cos(2.0 * math.pi * (x - x_c) / param)) * math.sqrt(
             1.0 - p * p)
+    if shape == SHAPE_SAUCER:  # sech(C q) sech(C p), not a product of sections
+        return peak * saucer_profile(q, p, param)
     return peak * math.sqrt((1.0 - q * q) * (1.0 - p * p))
 
 

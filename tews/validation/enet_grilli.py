@@ -19,8 +19,9 @@ slide motion (kinematics.txt) share t = 0 at the release.
 
 No bounds: every figure is reported. The model is depth-averaged and hydrostatic (NSWE, no
 frequency dispersion), the slide is 3D and deep for its length (d / b' = 0.2 at release, the
-depth at g3 is 2 b'), and the contract's semi-ellipse stands in for the Gaussian saucer
-(volume matched); the paper's own landslide comparison (watts-c2, 1D) is against a converged
+depth at g3 is 2 b; the slide is the lab's saucer, or with ``shape="semi_ellipse"`` the
+contract's semi-ellipse of the same volume); the paper's own landslide comparison (watts-c2,
+1D) is against a converged
 run, not against a lab. A bound on these figures would have to be chosen after seeing them.
 """
 from __future__ import annotations
