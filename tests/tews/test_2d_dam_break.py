@@ -114,3 +114,67 @@ def test_equal_volumes_at_half_the_spacing():
     m = cases2d.dam_break_metrics(ds)
     assert m["rms_over_peak"] <= 0.25, m
     assert abs(m["rise_time"] - m["stoker_arrival"]) <= 0.05, m
+
+
+def test_a_bore_rounding_a_box_corner_does_not_enter_the_box():
+    """Found by the nightly hypothesis profile (tests/tews/test_2d_properties.py): a 0.5 m dam
+    break released against a box's face, no viscosity, equal volumes. A thin-film particle
+    (h 0.096 m, 3x the spacing) rounded the box's corner diagonally at 2 m/s, where the edges'
+    boundary particles reach only dp, and entered the box 0.4 mm past the corner at t = 0.33 s.
+    The corner's guard (tews.boundaries.structures) keeps it out: the run ends, and every
+    particle stays outside the box at every output time (the solver checks every step)."""
+    from tews.simulation2d import simulate_2d
+
+    box = {"name": "box", "x": [0.4375, 0.5625], "y": [0.3828, 0.4922]}
+    sc = {"name": "corner", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 0.875]},
+          "bed": {"kind": "flat", "z": 0.0},
+          "water": {"level": 0.125, "regions": [{"x": [0.5625, 0.8625], "y": [0.2188, 0.5687],
+                                                 "level": 0.625}]},
+          "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
+          "physics": {"viscosity": {"alpha": 0.0, "epsilon": 0.01}, "manning": 0.0},
+          "numerics": {"spacing": 0.03084, "kernel": "quintic", "h_factor": 1.0, "cfl": 0.25,
+                       "volumes": "equal", "gradient_correction": True, "settle": False},
+          "duration": 1.0, "outputs": {"gauges": [{"name": "g", "x": 0.5, "y": 0.3}],
+                                       "gauge_dt": 0.05, "snapshots_at": [0.3, 0.35, 0.5, 1.0]},
+          "structures": [box]}
+    ds, _ = simulate_2d(sc)
+    x, y = ds["particle_x"].values, ds["particle_y"].values
+    inside = ((x > box["x"][0]) & (x < box["x"][1]) & (y > box["y"][0]) & (y < box["y"][1]))
+    assert not inside.any()
+    assert ds.attrs["mass_relative_error"] < 1e-12
+
+
+def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
+    """Found by the nightly hypothesis profile: a thin-film particle (d 9 mm, h 0.077 m)
+    sliding down a box's face at 1.5 m/s crept toward it at 0.1 m/s from 0.25 mm away, where
+    the push is capped (tews.boundaries.structures, Q_MIN) at ~11 m/s^2, and entered the box
+    by 7 um at t = 0.30 s. The step puts such a particle back at its mirror across the face and
+    counts it, as at the walls: the run ends, mass kept, no particle inside the box, the
+    reflection counted."""
+    from tews.boundaries.structures import reflect_from_structures
+    from tews.simulation2d import simulate_2d
+
+    box = {"name": "box", "x": [0.375, 0.625], "y": [0.375, 0.625]}
+    sc = {"name": "creep", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 1.0]},
+          "bed": {"kind": "flat", "z": 0.0},
+          "water": {"level": 0.0508, "regions": [{"x": [0.5, 0.8], "y": [0.5, 0.9],
+                                                  "level": 0.5508}]},
+          "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
+          "physics": {"viscosity": {"alpha": 0.125, "epsilon": 0.01}, "manning": 0.0},
+          "numerics": {"spacing": 0.03277, "kernel": "quintic", "h_factor": 1.0, "cfl": 0.125,
+                       "volumes": "variable", "gradient_correction": True, "settle": False},
+          "duration": 0.4, "outputs": {"gauges": [{"name": "g", "x": 0.5, "y": 0.3}],
+                                       "gauge_dt": 0.05, "snapshots_at": [0.3, 0.4]},
+          "structures": [box]}
+    ds, _ = simulate_2d(sc)
+    assert ds.attrs["structure_reflections"] >= 1 and ds.attrs["mass_relative_error"] < 1e-12
+    x, y = ds["particle_x"].values, ds["particle_y"].values
+    assert not ((x > 0.375) & (x < 0.625) & (y > 0.375) & (y < 0.625)).any()
+    # the reflection itself: the mirror across the nearest face, the normal velocity outward
+    boxes = np.array([[0.375, 0.625, 0.375, 0.625]])
+    px, py = np.array([0.624993, 0.5, 0.38]), np.array([0.53, 0.376, 0.6249])
+    pu, pv = np.array([-0.1, 0.3, 0.2]), np.array([-1.4, 0.5, -0.7])
+    count, still = reflect_from_structures(boxes, px, py, pu, pv, 3)
+    assert count == 3 and still == -1
+    assert np.allclose(px, [0.625007, 0.5, 0.38]) and np.allclose(py, [0.53, 0.374, 0.6251])
+    assert np.allclose(pu, [0.1, 0.3, 0.2]) and np.allclose(pv, [-1.4, -0.5, 0.7])

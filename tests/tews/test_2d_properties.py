@@ -5,8 +5,13 @@ run a short time and keep the invariants, or stop with the solver's own Simulati
 
 - every value finite, every depth positive, mass kept to round-off (counting what left through
   an open side);
-- watertight: no particle outside a wall, none inside a structure, ever (the step checks each
-  drift: a particle inside a structure stops the run with its status, which would fail here).
+- watertight: no particle outside a wall, none inside a structure, after any step (the step
+  checks each drift: a particle carried past a wall or into a structure is reflected back and
+  counted, ``wall_reflections`` / ``structure_reflections``; one still inside a structure
+  after that stops the run with its status, which would fail here). The nightly profile found
+  two ways into a box, both kept as tests (tests/tews/test_2d_dam_break.py): round a corner
+  diagonally (fixed by the corner's guard, tews.boundaries.structures) and creep at a face as
+  a thin film (the reflection).
 
 Profiles as in test_stability_properties.py: ``fast`` (fixed seed, a handful of examples, in
 ``make test``) and ``nightly`` (TEWS_HYPOTHESIS_PROFILE=nightly).
@@ -111,6 +116,9 @@ def test_random_2d_scenarios_keep_the_invariants_or_stop_cleanly(sc):
         assume("water" not in str(exc).lower())
         raise
     event(f"ran {run.steps // 50 * 50}+ steps")
+    if sc.get("structures"):
+        event(f"structure reflections: {min(ds.attrs['structure_reflections'], 3)}"
+              + ("+" if ds.attrs["structure_reflections"] > 3 else ""))
     s, n = run.state, run.n
     assert np.isfinite(s[:, :n]).all()
     assert n == 0 or s[ig.DEPTH, :n].min() > 0.0

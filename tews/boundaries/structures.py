@@ -26,8 +26,35 @@ put a thin-bed particle inside at t = 0.24 s with the static scale alone). It do
 on the way out than on the way in: an impact is inelastic, as a bore's is.
 q is floored at Q_MIN so the push stays finite.
 
-Watertightness is checked, not assumed: a particle found inside a box stops the run
-(integrator status 6).
+Corners. The raised cosines of an edge sum to one only along it: beyond a box's corner, in
+the quadrant outside both edges that meet there, the two edges' end particles reach only dp
+along the diagonal, so a particle coming in diagonally felt next to nothing until about dp
+from the corner, however long its range 2 h_i (found by the nightly hypothesis profile: a
+0.5 m dam break against a box, a thin-film particle of h 0.096 m rounded the corner at 2 m/s
+and entered the box 0.4 mm past it; tests/tews/test_2d_dam_break.py keeps the case). In a
+corner quadrant a particle moving toward the corner is therefore also pushed by the corner,
+along the unit vector n from the corner to it, by the dynamic part of R alone,
+
+    a = n BETA u_n^2 / h_i (1 - q) / sqrt(q),   q = |x_i - corner| / (2 h_i),  u_n = v_i . n < 0,
+
+the wall guard's form (tews.boundaries.walls.wall_guard): zero at rest and for a particle
+moving away, so still water and its hydrostatic force are as before. Its reaction counts in
+the structure's force. The full push (static part g d_i too) was measured and not kept: it
+holds every particle near a corner off it, which widens the column the flow sees (the dam
+break's quasi-steady force 27.3 -> 30.9 N, peak 38.0 -> 40.4 N); with the dynamic part only
+they are 27.2 and 37.4 N (force RMS 19.7 -> 18.9 %, half the measured peak reached at 0.268
+instead of 0.279 s, Stoker's bore 0.265 s; the peak 0.01 s later, at 0.47 s).
+
+Watertightness is guaranteed after every step, as at the walls (tews.core.integrator2d.
+_check_sides): a particle that a drift carried into a box (the push failed to stop it within
+the step) is put back at its mirror across the face it is nearest to, its normal velocity
+reversed, and counted (``structure_reflections`` in the result; ``reflect_from_structures``).
+Only a particle still inside a box after that (one mirrored into another box) stops the run
+(integrator status 6). Found by the nightly hypothesis profile (tests/tews/test_2d_properties.py):
+a thin-film particle (d 9 mm, h 0.077 m) sliding along a box's face at 1.5 m/s crept toward
+it at 0.1 m/s from 0.25 mm away, where the push is capped (q floored at Q_MIN) at about
+9.9 (g d + u_n^2) / h_i = 11 m/s^2, which takes 25 steps to stop it: it entered by 7 um. The
+built-in cases' validation runs (dam break on the column) count no reflection.
 
 Measured (tests/tews/test_2d_dam_break.py, the dam break on the column of
 tews.cases.dam_break_structure): a wall-to-wall box holding 0.1 m of water at rest feels
@@ -106,16 +133,39 @@ def _repulsion(xi, yi, hi, di, ui, vi, gravity, bx, by, bnx, bny, dp):
     return a * bnx, a * bny
 
 
+@nb.njit(cache=True, inline="always")
+def _corner_guard(xi, yi, hi, ui, vi, cx, cy):
+    """(a_x, a_y) on a water particle in a corner quadrant from the corner (cx, cy): the
+    dynamic part of R with y the distance to the corner, along the direction from it, if the
+    particle moves toward it (module doc)."""
+    rx = xi - cx
+    ry = yi - cy
+    dist = math.sqrt(rx * rx + ry * ry)
+    q = dist / (2.0 * hi)
+    if q >= 1.0 or dist <= 0.0:
+        return 0.0, 0.0
+    bnx = rx / dist
+    bny = ry / dist
+    if q < Q_MIN:
+        q = Q_MIN
+    un = ui * bnx + vi * bny
+    if un >= 0.0:
+        return 0.0, 0.0
+    a = BETA * un * un / hi * (1.0 - q) / math.sqrt(q)
+    return a * bnx, a * bny
+
+
 @nb.njit(cache=True)
 def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, n, ax, ay,
                             force):
     """ax, ay += repulsion on every water particle near a structure; force[s] = (F_x, F_y).
 
     A particle is tested against structure s only when it lies within 2 h_i of s's box, and
-    against its boundary particles within 2 h_i (box test). The force is the sum of the
-    reactions -m_i a_i in particle order. Serial: the loop is a box test for nearly every
-    particle (~30 us at 2,673 particles), cheaper than waking a second thread (~170 us
-    measured when it was a parallel loop).
+    against its boundary particles within 2 h_i (box test); in a corner quadrant (outside both
+    edges meeting at a corner) the corner's guard acts too (``_corner_guard``). The
+    force is the sum of the reactions -m_i a_i in particle order. Serial: the loop is a box
+    test for nearly every particle (~30 us at 2,673 particles), cheaper than waking a second
+    thread (~170 us measured when it was a parallel loop).
     """
     ns = boxes.shape[0]
     nbp = bp.shape[0]
@@ -132,6 +182,10 @@ def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, 
                 continue
             sx = 0.0
             sy = 0.0
+            x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
+            if (xi < x0 or xi > x1) and (yi < y0 or yi > y1):
+                sx, sy = _corner_guard(xi, yi, hi, u[i], v[i], x0 if xi < x0 else x1,
+                                       y0 if yi < y0 else y1)
             for k in range(nbp):
                 if int(bp[k, BP_S]) != s:
                     continue
@@ -160,3 +214,41 @@ def inside_structure(boxes, x, y, n):
             if boxes[s, 0] < x[i] < boxes[s, 1] and boxes[s, 2] < y[i] < boxes[s, 3]:
                 return i
     return -1
+
+
+@nb.njit(cache=True)
+def reflect_from_structures(boxes, x, y, u, v, n):
+    """Put every particle found strictly inside a box back at its mirror across the nearest
+    face, its velocity's normal component pointing out (module doc).
+
+    Returns (reflections, the first particle still inside a box afterwards or -1).
+    """
+    ns = boxes.shape[0]
+    count = 0
+    for i in range(n):
+        for s in range(ns):
+            x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
+            xi = x[i]
+            yi = y[i]
+            if not (x0 < xi < x1 and y0 < yi < y1):
+                continue
+            count += 1
+            # depth past each face: the nearest is the one the particle came through
+            d_lo_x = xi - x0
+            d_hi_x = x1 - xi
+            d_lo_y = yi - y0
+            d_hi_y = y1 - yi
+            m = min(min(d_lo_x, d_hi_x), min(d_lo_y, d_hi_y))
+            if m == d_lo_x:
+                x[i] = 2.0 * x0 - xi
+                u[i] = -abs(u[i])
+            elif m == d_hi_x:
+                x[i] = 2.0 * x1 - xi
+                u[i] = abs(u[i])
+            elif m == d_lo_y:
+                y[i] = 2.0 * y0 - yi
+                v[i] = -abs(v[i])
+            else:
+                y[i] = 2.0 * y1 - yi
+                v[i] = abs(v[i])
+    return count, inside_structure(boxes, x, y, n)

@@ -30,7 +30,7 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.boundaries.structures import add_structure_repulsion, inside_structure
+from tews.boundaries.structures import add_structure_repulsion, reflect_from_structures
 from tews.boundaries.walls import build_images, image_signs, wall_guard
 from tews.core.bed import smoothed_bed
 from tews.core.bed2d import bed_fields_2d
@@ -57,7 +57,7 @@ STATUS = {
     3: "a particle crossed a wall (left the closed domain)",
     4: "the time step collapsed below 1e-12 s",
     5: "every particle left the domain",
-    6: "a particle entered a structure",
+    6: "a particle entered a structure (and its mirror across the nearest face is inside one too)",
 }
 GROW = 7  # internal: the extended arrays are too small
 
@@ -76,8 +76,8 @@ N_FLAGS = 12
 # comparison), the kernel-smoothed grid bed (tabulated, tews.core.gridbed2d)
 BED_FLAT, BED_SMOOTHED, BED_POINT, BED_GRID_SMOOTHED = 0, 1, 2, 3
 (S_NEWTON_FAIL, S_NEWTON_IT, S_OUT_VOL, S_MIN_DEPTH, S_MAX_SPEED, S_DEPTH_SOLVES, S_IMAGES,
- S_REFLECT, S_H_HELD) = range(9)
-N_STATS = 9
+ S_REFLECT, S_H_HELD, S_STRUCT_REFLECT) = range(10)
+N_STATS = 10
 
 
 @nb.njit(cache=True, inline="always")
@@ -683,7 +683,9 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             if status != 0:
                 return t, n, steps, status, bad, ext_f, ext_i
         if flags[F_STRUCT] == 1:
-            bad = inside_structure(boxes, state[X], state[Y], n)
+            reflected, bad = reflect_from_structures(boxes, state[X], state[Y], state[U],
+                                                     state[V], n)
+            stats[S_STRUCT_REFLECT] += reflected
             if bad >= 0:
                 return t, n, steps, 6, bad, ext_f, ext_i
         t += dt
