@@ -361,7 +361,8 @@ def _bore_on_column() -> dict:
 
 
 def _column_extra(ds, run):
-    return {"boundary_particles": int(ds.attrs.get("n_boundary_particles", 0))}
+    return {"boundary_particles": int(ds.attrs.get("n_boundary_particles", 0)),
+            "structure_reflections": int(ds.attrs.get("structure_reflections", 0))}
 
 
 CASES.append(HardCase(
