@@ -123,6 +123,8 @@ def summarize(ds, path=None) -> dict:
         "energy_relative_change": a.get("energy_relative_change"),
         "newton_failures": a.get("newton_failures"),
         "h_held_count": a.get("h_held_count"),
+        "wall_reflections": a.get("wall_reflections"),
+        "structure_reflections": a.get("structure_reflections"),
         "energy_max_growth_relative": a.get("energy_max_growth_relative"),
         "min_depth_m": a.get("min_depth_m"),
         "effects_ran": a.get("effects_ran", ""),
@@ -161,6 +163,10 @@ def format_summary(s: dict) -> str:
     if s.get("newton_failures") is not None:
         lines.append(f"  depth solve: {s['newton_failures']} Newton non-convergences, "
                      f"{s.get('h_held_count') or 0} smoothing lengths held at degenerate roots")
+    if s.get("wall_reflections") or s.get("structure_reflections"):
+        lines.append(f"  guards: {s.get('wall_reflections') or 0} wall reflections, "
+                     f"{s.get('structure_reflections') or 0} structure reflections (particles a "
+                     f"step carried past a wall or into a structure, put back and counted)")
     if s.get("lattice_stable") is False:
         lines.append("  warning: this kernel and h_factor leave the square lattice of still water "
                      "unstable in 2D (spurious currents grow in still water; docs/scenario.md, "

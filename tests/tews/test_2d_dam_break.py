@@ -168,6 +168,12 @@ def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
           "structures": [box]}
     ds, _ = simulate_2d(sc)
     assert ds.attrs["structure_reflections"] >= 1 and ds.attrs["mass_relative_error"] < 1e-12
+    # the summary (`tews run`, the service's stored JSON) says so
+    from tews.cli import format_summary, summarize
+
+    summary = summarize(ds)
+    assert summary["structure_reflections"] == ds.attrs["structure_reflections"]
+    assert f"{summary['structure_reflections']} structure reflections" in format_summary(summary)
     x, y = ds["particle_x"].values, ds["particle_y"].values
     assert not ((x > 0.375) & (x < 0.625) & (y > 0.375) & (y < 0.625)).any()
     # the reflection itself: the mirror across the nearest face, the normal velocity outward
