@@ -116,31 +116,45 @@ def test_equal_volumes_at_half_the_spacing():
     assert abs(m["rise_time"] - m["stoker_arrival"]) <= 0.05, m
 
 
+def _water_against_a_box(box, domain_y, spacing, region, viscosity, cfl, volumes, duration,
+                         snapshots):
+    """A raised box of water (``region``: x, y, level) over a 0.05-0.125 m wet bed beside a
+    structure ``box``, in a walled basin 1 m long: the scenes the nightly hypothesis profile
+    found (tests/tews/test_2d_properties.py)."""
+    x, y, level = region
+    return {"name": "water-against-a-box", "dim": 2, "domain": {"x": [0.0, 1.0], "y": domain_y},
+            "bed": {"kind": "flat", "z": 0.0},
+            "water": {"level": level - 0.5, "regions": [{"x": x, "y": y, "level": level}]},
+            "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
+            "physics": {"viscosity": {"alpha": viscosity, "epsilon": 0.01}, "manning": 0.0},
+            "numerics": {"spacing": spacing, "kernel": "quintic", "h_factor": 1.0, "cfl": cfl,
+                         "volumes": volumes, "gradient_correction": True, "settle": False},
+            "duration": duration, "outputs": {"gauges": [{"name": "g", "x": 0.5, "y": 0.3}],
+                                              "gauge_dt": 0.05, "snapshots_at": snapshots},
+            "structures": [box]}
+
+
+def _inside(ds, box):
+    x, y = ds["particle_x"].values, ds["particle_y"].values
+    (x0, x1), (y0, y1) = box["x"], box["y"]
+    return ((x > x0) & (x < x1) & (y > y0) & (y < y1)).any()
+
+
 def test_a_bore_rounding_a_box_corner_does_not_enter_the_box():
     """Found by the nightly hypothesis profile (tests/tews/test_2d_properties.py): a 0.5 m dam
     break released against a box's face, no viscosity, equal volumes. A thin-film particle
     (h 0.096 m, 3x the spacing) rounded the box's corner diagonally at 2 m/s, where the edges'
     boundary particles reach only dp, and entered the box 0.4 mm past the corner at t = 0.33 s.
-    The corner's guard (tews.boundaries.structures) keeps it out: the run ends, and every
-    particle stays outside the box at every output time (the solver checks every step)."""
+    The corner's guard (tews.boundaries.structures) keeps it out: the run ends, with no
+    reflection needed, and no particle is inside the box at the snapshots (the solver checks
+    every step)."""
     from tews.simulation2d import simulate_2d
 
     box = {"name": "box", "x": [0.4375, 0.5625], "y": [0.3828, 0.4922]}
-    sc = {"name": "corner", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 0.875]},
-          "bed": {"kind": "flat", "z": 0.0},
-          "water": {"level": 0.125, "regions": [{"x": [0.5625, 0.8625], "y": [0.2188, 0.5687],
-                                                 "level": 0.625}]},
-          "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
-          "physics": {"viscosity": {"alpha": 0.0, "epsilon": 0.01}, "manning": 0.0},
-          "numerics": {"spacing": 0.03084, "kernel": "quintic", "h_factor": 1.0, "cfl": 0.25,
-                       "volumes": "equal", "gradient_correction": True, "settle": False},
-          "duration": 1.0, "outputs": {"gauges": [{"name": "g", "x": 0.5, "y": 0.3}],
-                                       "gauge_dt": 0.05, "snapshots_at": [0.3, 0.35, 0.5, 1.0]},
-          "structures": [box]}
-    ds, _ = simulate_2d(sc)
-    x, y = ds["particle_x"].values, ds["particle_y"].values
-    inside = ((x > box["x"][0]) & (x < box["x"][1]) & (y > box["y"][0]) & (y < box["y"][1]))
-    assert not inside.any()
+    ds, _ = simulate_2d(_water_against_a_box(
+        box, [0.0, 0.875], 0.03084, ([0.5625, 0.8625], [0.2188, 0.5687], 0.625), 0.0, 0.25,
+        "equal", 1.0, [0.3, 0.35, 0.5, 1.0]))
+    assert not _inside(ds, box) and ds.attrs["structure_reflections"] == 0
     assert ds.attrs["mass_relative_error"] < 1e-12
 
 
@@ -155,27 +169,17 @@ def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
     from tews.simulation2d import simulate_2d
 
     box = {"name": "box", "x": [0.375, 0.625], "y": [0.375, 0.625]}
-    sc = {"name": "creep", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 1.0]},
-          "bed": {"kind": "flat", "z": 0.0},
-          "water": {"level": 0.0508, "regions": [{"x": [0.5, 0.8], "y": [0.5, 0.9],
-                                                  "level": 0.5508}]},
-          "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
-          "physics": {"viscosity": {"alpha": 0.125, "epsilon": 0.01}, "manning": 0.0},
-          "numerics": {"spacing": 0.03277, "kernel": "quintic", "h_factor": 1.0, "cfl": 0.125,
-                       "volumes": "variable", "gradient_correction": True, "settle": False},
-          "duration": 0.4, "outputs": {"gauges": [{"name": "g", "x": 0.5, "y": 0.3}],
-                                       "gauge_dt": 0.05, "snapshots_at": [0.3, 0.4]},
-          "structures": [box]}
-    ds, _ = simulate_2d(sc)
+    ds, _ = simulate_2d(_water_against_a_box(
+        box, [0.0, 1.0], 0.03277, ([0.5, 0.8], [0.5, 0.9], 0.5508), 0.125, 0.125, "variable",
+        0.4, [0.3, 0.4]))
     assert ds.attrs["structure_reflections"] >= 1 and ds.attrs["mass_relative_error"] < 1e-12
+    assert not _inside(ds, box)
     # the summary (`tews run`, the service's stored JSON) says so
     from tews.cli import format_summary, summarize
 
     summary = summarize(ds)
     assert summary["structure_reflections"] == ds.attrs["structure_reflections"]
     assert f"{summary['structure_reflections']} structure reflections" in format_summary(summary)
-    x, y = ds["particle_x"].values, ds["particle_y"].values
-    assert not ((x > 0.375) & (x < 0.625) & (y > 0.375) & (y < 0.625)).any()
     # the reflection itself: the mirror across the nearest face, the normal velocity outward
     boxes = np.array([[0.375, 0.625, 0.375, 0.625]])
     px, py = np.array([0.624993, 0.5, 0.38]), np.array([0.53, 0.376, 0.6249])

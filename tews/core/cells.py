@@ -168,7 +168,7 @@ def cell_reach(sorted_h, total, cell_start, nx, ny, kappa, inv_c, cell_hmax, rin
     over windows of 2 K + 1 (``_window_max``): 3-4 operations per cell whatever K is, where
     the direct loop over each window took 2 K + 1. Measured (dam break on the column at
     t = 0.5 s, 3,913 cells, K = 6, one thread): 60 us a step with the direct loops, 6 % of the
-    step. Returns K, the largest ring.
+    step; 27 us with the running maximum. Returns K, the largest ring.
     """
     if total >= PARALLEL_LOOPS:
         return _cell_reach_chunks(sorted_h, cell_start, nx, ny, kappa, inv_c, cell_hmax, ring,
