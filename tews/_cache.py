@@ -13,10 +13,10 @@ So unless the user chose ``NUMBA_CACHE_DIR`` themselves, tews points Numba at
     <tews package>/__pycache__/numba/<version>-<key>   (or, if the package is not writable,
     $XDG_CACHE_HOME/tews/numba/<version>-<key>, ~/.cache by default)
 
-where ``key`` is a hash of the content of every tews module that defines a kernel (``njit``). Any change to
-any of them gives a fresh directory, so no cached kernel can outlive a source it was compiled
-from; the first run after a change compiles again (38 s for the 2D kernels, 20 s for 1D, see
-`tews bench speed` / `speed2d`). The keyed directories of earlier sources are removed, except
+where ``key`` is a hash of the content of every tews module that defines a kernel (``njit``).
+Any change to any of them gives a fresh directory, so no cached kernel can outlive a source it
+was compiled from; the first run after a change compiles again (67 s for the 2D kernels on
+2026-12-17, 20 s for 1D, see `tews bench speed` / `speed2d`). The keyed directories of earlier sources are removed, except
 the KEEP most recently used (another checkout or a still running service may be using them).
 
 The key costs about 2 ms at import (reading some 70 files); ``import tews`` still does not

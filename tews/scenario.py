@@ -188,6 +188,9 @@ class Motion(Strict):
         return self
 
 
+SAUCER_EPSILON = 0.717  # Enet & Grilli (2007)'s lab slide: the saucer's default epsilon
+
+
 class Landslide(Strict):
     """A rigid semi-elliptical slide on a plane slope (Watts et al. 2001; Grilli & Watts 2005).
 
@@ -225,6 +228,9 @@ class Landslide(Strict):
             raise ValueError("period is only for shape truncated_cosine")
         if self.shape != "saucer" and self.epsilon is not None:
             raise ValueError("epsilon is only for shape saucer")
+        if self.shape == "saucer" and self.epsilon is None:
+            # explicit, so the canonical JSON (and the scenario's hash) names what ran
+            self.epsilon = SAUCER_EPSILON
         if self.motion is None and (self.a0 is None or self.ut is None):
             raise ValueError("a landslide needs a0 and ut, or a measured motion")
         if self.motion is not None and (self.a0 is not None or self.ut is not None):

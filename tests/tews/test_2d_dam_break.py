@@ -182,9 +182,19 @@ def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
     assert f"{summary['structure_reflections']} structure reflections" in format_summary(summary)
     # the reflection itself: the mirror across the nearest face, the normal velocity outward
     boxes = np.array([[0.375, 0.625, 0.375, 0.625]])
+    domain = np.array([0.0, 1.0, 0.0, 1.0])
     px, py = np.array([0.624993, 0.5, 0.38]), np.array([0.53, 0.376, 0.6249])
     pu, pv = np.array([-0.1, 0.3, 0.2]), np.array([-1.4, 0.5, -0.7])
-    count, still = reflect_from_structures(boxes, px, py, pu, pv, 3)
+    count, still = reflect_from_structures(boxes, px, py, pu, pv, 3, domain)
     assert count == 3 and still == -1
     assert np.allclose(px, [0.625007, 0.5, 0.38]) and np.allclose(py, [0.53, 0.374, 0.6251])
     assert np.allclose(pu, [0.1, 0.3, 0.2]) and np.allclose(pv, [-1.4, -0.5, 0.7])
+    # a box from wall to wall (y 0 .. 1): its faces on the walls are not ways in, so a
+    # particle 1 mm past the x face and 0.5 mm from the wall goes back across the x face,
+    # not out of the domain; nothing inside, nothing moved (and no second pass)
+    wall_to_wall = np.array([[0.4, 0.6, 0.0, 1.0]])
+    px, py, pu, pv = np.array([0.401, 0.3]), np.array([0.0005, 0.5]), np.ones(2), -np.ones(2)
+    count, still = reflect_from_structures(wall_to_wall, px, py, pu, pv, 1, domain)
+    assert (count, still) == (1, -1)
+    assert np.allclose([px[0], py[0], pu[0], pv[0]], [0.399, 0.0005, -1.0, -1.0])
+    assert reflect_from_structures(wall_to_wall, px, py, pu, pv, 1, domain) == (0, -1)

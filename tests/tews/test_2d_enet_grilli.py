@@ -36,6 +36,12 @@ def test_saucer_volume_and_matched_slide():
     sl = get_case("enet-grilli")["landslides"][0]
     assert (sl["shape"], sl["length"], sl["width"], sl["epsilon"]) == (
         "saucer", E.LENGTH, E.WIDTH, E.EPSILON)
+    # the saucer's default epsilon is written out: the canonical JSON (the hash) names it
+    from tews.scenario import SAUCER_EPSILON, load_scenario
+
+    sc = get_case("enet-grilli")
+    del sc["landslides"][0]["epsilon"]
+    assert load_scenario(sc).landslides[0].epsilon == SAUCER_EPSILON == E.EPSILON
     sl = get_case("enet-grilli", shape="semi_ellipse")["landslides"][0]
     volume = math.pi ** 2 / 16 * sl["thickness"] * sl["length"] * sl["width"]
     assert volume == pytest.approx(E.SAUCER_VOLUME, rel=1e-3)

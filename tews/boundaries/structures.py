@@ -124,13 +124,17 @@ def _repulsion(xi, yi, hi, di, ui, vi, gravity, bx, by, bnx, bny, dp):
     xt = -rx * bny + ry * bnx
     if abs(xt) >= dp:
         return 0.0, 0.0
-    if q < Q_MIN:
-        q = Q_MIN
     p = 0.5 * (1.0 + math.cos(math.pi * xt / dp))
     un = ui * bnx + vi * bny
-    scale = gravity * di + (un * un if un < 0.0 else 0.0)
-    a = BETA * scale / hi * (1.0 - q) / math.sqrt(q) * p
+    a = _push(gravity * di + (un * un if un < 0.0 else 0.0), hi, q) * p
     return a * bnx, a * bny
+
+
+@nb.njit(cache=True, inline="always")
+def _push(scale, hi, q):
+    """R = BETA scale / h_i (1 - q) / sqrt(q), q floored at Q_MIN (module doc)."""
+    q = max(q, Q_MIN)
+    return BETA * scale / hi * (1.0 - q) / math.sqrt(q)
 
 
 @nb.njit(cache=True, inline="always")
@@ -146,12 +150,10 @@ def _corner_guard(xi, yi, hi, ui, vi, cx, cy):
         return 0.0, 0.0
     bnx = rx / dist
     bny = ry / dist
-    if q < Q_MIN:
-        q = Q_MIN
     un = ui * bnx + vi * bny
     if un >= 0.0:
         return 0.0, 0.0
-    a = BETA * un * un / hi * (1.0 - q) / math.sqrt(q)
+    a = _push(un * un, hi, q)
     return a * bnx, a * bny
 
 
@@ -217,14 +219,18 @@ def inside_structure(boxes, x, y, n):
 
 
 @nb.njit(cache=True)
-def reflect_from_structures(boxes, x, y, u, v, n):
+def reflect_from_structures(boxes, x, y, u, v, n, bounds):
     """Put every particle found strictly inside a box back at its mirror across the nearest
-    face, its velocity's normal component pointing out (module doc).
+    face, its velocity's normal component pointing out (module doc). A face on (or beyond) a
+    side of the domain, ``bounds`` = (x_lo, x_hi, y_lo, y_hi), is not one water can have come
+    through, and its mirror would be outside the domain: it is not a candidate (a box built
+    from wall to wall).
 
     Returns (reflections, the first particle still inside a box afterwards or -1).
     """
     ns = boxes.shape[0]
     count = 0
+    big = math.inf
     for i in range(n):
         for s in range(ns):
             x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
@@ -234,11 +240,13 @@ def reflect_from_structures(boxes, x, y, u, v, n):
                 continue
             count += 1
             # depth past each face: the nearest is the one the particle came through
-            d_lo_x = xi - x0
-            d_hi_x = x1 - xi
-            d_lo_y = yi - y0
-            d_hi_y = y1 - yi
+            d_lo_x = xi - x0 if x0 > bounds[0] else big
+            d_hi_x = x1 - xi if x1 < bounds[1] else big
+            d_lo_y = yi - y0 if y0 > bounds[2] else big
+            d_hi_y = y1 - yi if y1 < bounds[3] else big
             m = min(min(d_lo_x, d_hi_x), min(d_lo_y, d_hi_y))
+            if m == big:  # a box filling the domain: nowhere to put it
+                continue
             if m == d_lo_x:
                 x[i] = 2.0 * x0 - xi
                 u[i] = -abs(u[i])
@@ -251,4 +259,5 @@ def reflect_from_structures(boxes, x, y, u, v, n):
             else:
                 y[i] = 2.0 * y1 - yi
                 v[i] = abs(v[i])
-    return count, inside_structure(boxes, x, y, n)
+    # the second pass only when something moved (most steps: nothing entered)
+    return count, inside_structure(boxes, x, y, n) if count else -1

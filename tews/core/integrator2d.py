@@ -684,7 +684,7 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
                 return t, n, steps, status, bad, ext_f, ext_i
         if flags[F_STRUCT] == 1:
             reflected, bad = reflect_from_structures(boxes, state[X], state[Y], state[U],
-                                                     state[V], n)
+                                                     state[V], n, bounds)
             stats[S_STRUCT_REFLECT] += reflected
             if bad >= 0:
                 return t, n, steps, 6, bad, ext_f, ext_i

@@ -50,15 +50,15 @@ N_FIELDS = 12
 SHAPE_SEMI_ELLIPSE, SHAPE_COSINE, SHAPE_SAUCER = 0.0, 1.0, 2.0
 SHAPE_CODES = {"semi_ellipse": SHAPE_SEMI_ELLIPSE, "truncated_cosine": SHAPE_COSINE,
                "saucer": SHAPE_SAUCER}
-SAUCER_EPSILON = 0.717  # Enet & Grilli (2007)'s lab slide
 
 
 def shape_parameter(slide) -> float:
-    """Row 11 of a packed slide: the cosine's period, the saucer's epsilon, else 0."""
+    """Row 11 of a packed slide: the cosine's period, the saucer's epsilon (the scenario model
+    fills in its default), else 0."""
     if slide.shape == "truncated_cosine":
         return float(slide.period)
     if slide.shape == "saucer":
-        return float(slide.epsilon if slide.epsilon is not None else SAUCER_EPSILON)
+        return float(slide.epsilon)
     return 0.0
 
 
