@@ -9,8 +9,9 @@ from one output time to the next and lets each writer record what the scenario a
 - transects (run-up): along each named line, from its first (seaward) point to its second
   (landward), the most landward wet particle near the line gives the run-up R = z_b + d and the
   shoreline (TransectWriter; the 1D definition of tews.outputs.runup). Variables
-  ``shoreline_x``/``shoreline_y``/``runup`` (transect, time), ``max_runup``/``min_runup``
-  (transect).
+  ``shoreline_x``/``shoreline_y``/``runup`` (transect, time), and ``max_runup``/``min_runup``
+  (transect), the extremes over every step, not just the output times (the step loop tracks
+  them: tews.outputs.runup.track_runup_2d).
 - maxima grid: ``max_eta``, ``max_depth``, ``max_speed`` (y, x), the maxima over the output
   times (every ``output_dt``) of the interpolated fields; NaN where never wet.
 - structures: ``force_x``/``force_y`` (structure, time), N. The value at time t_k is the mean
@@ -42,6 +43,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 import time
 
 # the OpenMP wait policy of the parallel 2D loops is set in tews/__init__.py
@@ -59,6 +61,7 @@ from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
 from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
+from tews.outputs import runup
 from tews.outputs.sample2d import sample_points_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
@@ -96,6 +99,9 @@ class Run2D:
     stats: np.ndarray
     force: np.ndarray
     impulse: np.ndarray
+    runup_lines: np.ndarray  # the transects (tews.outputs.runup RL_* columns)
+    runup_slot: np.ndarray  # work: each original particle's storage index
+    runup_extremes: np.ndarray  # (highest, lowest) run-up so far along each transect, every step
     d_wet: float = 1e-6
     t: float = 0.0
     steps: int = 0
@@ -176,9 +182,24 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     return Run2D(scenario, state, ids, n, config, flags, bed, slides, slides_y, slide_nodes,
                  mt, ms, slide_buf, boxes, bp,
                  np.zeros((ig.N_EXT_F, cap)), np.zeros((ig.N_EXT_I, cap), dtype=np.int64),
-                 stats, np.zeros((max(ns, 1), 2)), np.zeros((max(ns, 1), 2)), n0=n,
+                 stats, np.zeros((max(ns, 1), 2)), np.zeros((max(ns, 1), 2)),
+                 transect_lines(scenario), np.zeros(n, dtype=np.int64),
+                 np.full((len(scenario.outputs.transects), 2), np.nan), n0=n,
                  d_wet=wet_threshold(float(parts.depth0.max())),
                  extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0])})
+
+
+def transect_lines(scenario: Scenario) -> np.ndarray:
+    """The scenario's run-up transects as rows (x0, y0, ex, ey, length, band) of
+    tews.outputs.runup: from the seaward end, the unit direction landward, the length, and the
+    band's half-width, one particle spacing."""
+    tr = scenario.outputs.transects
+    lines = np.zeros((len(tr), runup.N_RL))
+    for j, t in enumerate(tr):
+        length = math.hypot(t.x[1] - t.x[0], t.y[1] - t.y[0])
+        lines[j] = (t.x[0], t.y[0], (t.x[1] - t.x[0]) / length, (t.y[1] - t.y[0]) / length,
+                    length, scenario.numerics.spacing)
+    return lines
 
 
 def bed_arrays_run(scenario: Scenario, h0: float | None = None,
@@ -280,7 +301,7 @@ def advance(run: Run2D, t_end: float) -> None:
     """Step the run to t_end (raises SimulationError on an invalid state)."""
     t, n, steps, status, bad, run.ext_f, run.ext_i = ig.advance_2d(
         run.state, run.ids, run.n, *_args(run), run.t, t_end, run.ext_f, run.ext_i, run.stats,
-        run.force, run.impulse)
+        run.force, run.impulse, run.runup_lines, run.d_wet, run.runup_slot, run.runup_extremes)
     run.t, run.n = t, n
     run.steps += steps
     if status != 0:
@@ -412,6 +433,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     run.stats[:] = 0.0
     run.stats[ig.S_MIN_DEPTH] = np.inf
     run.impulse[:] = 0.0
+    run.runup_extremes[:] = np.nan
     accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
             "settle_final_speed": speed, "settle_final_acceleration": acc,
@@ -563,27 +585,29 @@ class TransectWriter:
     applied along the line.
 
     The particles within a band of half-width ``numerics.spacing`` around the segment are
-    projected on it; the most landward one (largest distance from the first, seaward point)
-    whose depth exceeds d_wet is the shoreline column. Its surface R = z_b + d is the run-up,
-    and the shoreline is where the bed along the transect (sampled every spacing / 4) first
-    reaches R landward of the column. At rest on a plane beach this is the still shoreline
-    (R = 0) with no offset of half a particle spacing. NaN when no wet particle is in the band.
+    projected on it; the most landward one (largest distance from the first, seaward point;
+    ties to the smaller original index) whose depth exceeds d_wet is the shoreline column
+    (tews.outputs.runup.shoreline_columns_2d). Its surface R = z_b + d is the run-up, and the
+    shoreline is where the bed along the transect (sampled every spacing / 4) first reaches R
+    landward of the column. At rest on a plane beach this is the still shoreline (R = 0) with
+    no offset of half a particle spacing. NaN when no wet particle is in the band.
+
+    ``runup`` and the shoreline are series at the output times; ``max_runup`` and
+    ``min_runup`` are the extremes over every step of the run (the step loop folds each step's
+    run-up into run.runup_extremes, tews.outputs.runup.track_runup_2d), the lab's highest water
+    line, which a series sampled every 0.04 s misses when a run-up tongue is shorter-lived.
     """
 
     def __init__(self, run: Run2D, n_times: int):
         tr = run.scenario.outputs.transects
         self.names = [t.name for t in tr]
-        self.band = run.scenario.numerics.spacing
         step = 0.25 * run.scenario.numerics.spacing
         self.lines = []
-        for t in tr:
-            x0, y0 = t.x[0], t.y[0]
-            length = math.hypot(t.x[1] - x0, t.y[1] - y0)
-            ex, ey = (t.x[1] - x0) / length, (t.y[1] - y0) / length
+        for x0, y0, ex, ey, length, _ in run.runup_lines:
             m = max(int(math.ceil(length / step)), 2) + 1
             f = np.linspace(0.0, length, m)
             px, py = x0 + f * ex, y0 + f * ey
-            self.lines.append((x0, y0, ex, ey, length, f, px, py, bed_at_points(run, px, py)))
+            self.lines.append((f, px, py, bed_at_points(run, px, py)))
         self.sx = np.full((len(tr), n_times), np.nan)
         self.sy = np.full_like(self.sx, np.nan)
         self.z = np.full_like(self.sx, np.nan)
@@ -591,41 +615,42 @@ class TransectWriter:
     def record(self, run: Run2D, k: int) -> None:
         s, n = run.state, run.n
         x, y, d = s[ig.X, :n], s[ig.Y, :n], s[ig.DEPTH, :n]
-        wet = d > run.d_wet
+        column = np.empty(len(self.lines), dtype=np.int64)
+        runup.shoreline_columns_2d(x, y, d, run.ids[0], n, run.runup_lines, run.d_wet, column)
         moving_bed = run.slides.shape[0] > 0
-        for j, (x0, y0, ex, ey, length, f, px, py, zb_line) in enumerate(self.lines):
-            along = (x - x0) * ex + (y - y0) * ey
-            across = -(x - x0) * ey + (y - y0) * ex
-            sel = wet & (np.abs(across) <= self.band) & (along >= -self.band) & (along <= length + self.band)
-            if not sel.any():
+        kind, bx, bz, gx, gy, gz = run.bed[:6]
+        for j, (f, px, py, zb_line) in enumerate(self.lines):
+            i = int(column[j])
+            if i < 0:
                 continue
-            idx = np.nonzero(sel)[0]
-            i = idx[np.argmax(along[idx])]
-            zb_i = bed_at_points(run, x[i:i + 1], y[i:i + 1])[0]
-            runup = zb_i + d[i]
+            r = runup.column_runup_2d(x, y, d, i, kind, bx, bz, gx, gy, gz, run.slide_buf,
+                                      run.slides_y)
             if moving_bed:
                 zb_line = bed_at_points(run, px, py)
-            beyond = (f > along[i]) & (zb_line >= runup)
+            x0, y0, ex, ey = run.runup_lines[j, :4]
+            along = (x[i] - x0) * ex + (y[i] - y0) * ey
+            beyond = (f > along) & (zb_line >= r)
             if beyond.any():
                 q = int(np.argmax(beyond))
                 self.sx[j, k], self.sy[j, k] = px[q], py[q]
             else:
                 self.sx[j, k], self.sy[j, k] = px[-1], py[-1]
-            self.z[j, k] = runup
+            self.z[j, k] = r
 
-    def dataset(self) -> dict:
+    def dataset(self, extremes: np.ndarray) -> dict:
+        """``extremes``: the run's runup_extremes (it holds every output's value too, but the
+        first's when no step began there, hence fmax/fmin with the series')."""
         dims = ("transect", "time")
-
-        def agg(fn):
-            with np.errstate(all="ignore"):
-                return np.array([fn(r) if np.isfinite(r).any() else np.nan for r in self.z])
-
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: never wet
+            highest = np.fmax(np.nanmax(self.z, axis=1), extremes[:, 0])
+            lowest = np.fmin(np.nanmin(self.z, axis=1), extremes[:, 1])
         return {
             "shoreline_x": (dims, self.sx, {"units": "m", "long_name": "shoreline x along transect (where the bed reaches the run-up)"}),
             "shoreline_y": (dims, self.sy, {"units": "m", "long_name": "shoreline y along transect"}),
             "runup": (dims, self.z, {"units": "m", "long_name": "shoreline elevation (run-up) along transect"}),
-            "max_runup": (("transect",), agg(np.nanmax), {"units": "m", "long_name": "maximum run-up along transect"}),
-            "min_runup": (("transect",), agg(np.nanmin), {"units": "m", "long_name": "maximum run-down along transect"}),
+            "max_runup": (("transect",), highest, {"units": "m", "long_name": "maximum run-up along transect (over every step)"}),
+            "min_runup": (("transect",), lowest, {"units": "m", "long_name": "maximum run-down along transect (over every step)"}),
         }
 
 
@@ -839,7 +864,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
     if tr_w is not None:
         coords["transect"] = ("transect", np.array(tr_w.names, dtype=object),
                               {"long_name": "run-up transect name"})
-        data_vars.update(tr_w.dataset())
+        data_vars.update(tr_w.dataset(run.runup_extremes))
     if max_w is not None:
         coords["x"] = ("x", max_w.gx, {"units": "m", "axis": "X", "long_name": "maxima grid x"})
         coords["y"] = ("y", max_w.gy, {"units": "m", "axis": "Y", "long_name": "maxima grid y"})
@@ -916,8 +941,8 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
 # (ext_f, ext_i) are refilled before every use; only their capacity is kept, which changes no
 # result. slide_buf is a function of t. A new array the loop carries must be listed here
 # (tests/tews/test_2d_checkpoint.py checks that every other Run2D array ends a run unchanged).
-RUN_ARRAYS_2D = ("state", "ids", "stats", "force", "impulse")
-REBUILT_2D = ("ext_f", "ext_i", "slide_buf")
+RUN_ARRAYS_2D = ("state", "ids", "stats", "force", "impulse", "runup_extremes")
+REBUILT_2D = ("ext_f", "ext_i", "slide_buf", "runup_slot")
 
 
 @dataclass

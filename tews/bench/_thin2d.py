@@ -4,7 +4,8 @@
 line-for-line copy of ``advance_2d`` / ``evaluate`` / ``accelerations`` (which call the
 shipped ``sort_and_solve`` and ``pair_forces`` phases) without the two structure phases (the
 repulsion after the pair forces, the inside-a-structure check after the drift), which the shipped code gates by ``if flags[F_STRUCT] == 1:`` (one test per phase per
-step). Compiled in the process (no cache). Keep in step with tews/core/integrator2d.py: the
+step), and without the run-up tracking (the bench has no transects; with none, the shipped
+loop's tracking returns at once). Compiled in the process (no cache). Keep in step with tews/core/integrator2d.py: the
 benchmark checks the thin run ends bitwise in the shipped run's state.
 """
 from __future__ import annotations
@@ -65,7 +66,8 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y,
                           grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
                           slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, t, t_end,
-                          ext_f, ext_i, stats, force, impulse):
+                          ext_f, ext_i, stats, force, impulse, runup_lines, d_wet, runup_slot,
+                          runup_extremes):
     steps = 0
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))

@@ -40,6 +40,7 @@ from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
 from tews.core.gridbed2d import smoothed_grid_bed
 from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
+from tews.outputs.runup import runup_candidates_2d, track_runup_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_smoothed_slides_2d
 
@@ -653,10 +654,13 @@ def close_step(state, n, dt, config, flags):
 @nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
-               motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse):
+               motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse,
+               runup_lines, d_wet, runup_slot, runup_extremes):
     """Step from t to t_end (the last step lands on t_end); state[AX/AY] must hold a(t).
 
     ``impulse[s] += integral of force[s] dt`` (trapezoid over the steps).
+    ``runup_extremes[j]`` takes in the run-up along transect j (rows of ``runup_lines``,
+    tews.outputs.runup) at t and after every step (none when there are no transects).
     Returns (t, n, steps, status, particle, ext_f, ext_i).
     """
     steps = 0
@@ -666,6 +670,10 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
     bounds = config[C_XLO:C_YHI + 1]
     # the CFL step of the state in hand; each step's closing loop (kick_step) gives the next
     next_dt = cfl_step_2d(state, n, g, config[C_CFL]) if config[C_DT] <= 0.0 else 0.0
+    ptr, candidates = _runup_candidates(state, ids, n, g, runup_lines, t_end - t)
+    track_runup_2d(state[X], state[Y], state[DEPTH], ids[0], n, runup_lines, d_wet, ptr,
+                   candidates, runup_slot, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+                   slide_buf, slides_y, runup_extremes)
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
@@ -707,8 +715,28 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
             return t, n, steps, 1, bad, ext_f, ext_i
         if top > stats[S_MAX_SPEED]:
             stats[S_MAX_SPEED] = top
+        track_runup_2d(state[X], state[Y], state[DEPTH], ids[0], n, runup_lines, d_wet, ptr,
+                       candidates, runup_slot, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
+                       slide_buf, slides_y, runup_extremes)
         steps += 1
     return t, n, steps, 0, -1, ext_f, ext_i
+
+
+@nb.njit(cache=True)
+def _runup_candidates(state, ids, n, g, runup_lines, interval):
+    """The particles that can reach a transect's band within ``interval`` (runup_candidates_2d):
+    those within 2 (|u|max + 2 sqrt(g d_max)) interval of it now: twice the speed of a dry-bed
+    front (2 sqrt(g d), Ritter) on top of the fastest flow now. A particle from farther away
+    would have to outrun that front."""
+    if runup_lines.shape[0] == 0:
+        return np.zeros(1, dtype=np.int64), np.empty(0, dtype=np.int64)
+    top = 0.0
+    deepest = 0.0
+    for i in range(n):
+        top = max(top, state[U, i] ** 2 + state[V, i] ** 2)
+        deepest = max(deepest, state[DEPTH, i])
+    reach = 2.0 * (math.sqrt(top) + 2.0 * math.sqrt(g * deepest)) * interval
+    return runup_candidates_2d(state[X], state[Y], ids[0], n, runup_lines, reach)
 
 
 @nb.njit(cache=True)

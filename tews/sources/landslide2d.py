@@ -61,9 +61,10 @@ def _zeta2(x, y, x_c, half, peak, y0, halfw, shape, param):
 
 @nb.njit(cache=True)
 def slide_elevation_2d(state, slides_y, x, y):
-    """Bed rise (m) at (x, y) of every slide, ``state`` from landslide.slide_state."""
+    """Bed rise (m) at (x, y) of every slide, ``state`` from landslide.slide_state (a run
+    without slides keeps one row of zeros there: the slides are slides_y's rows)."""
     z = 0.0
-    for k in range(state.shape[0]):
+    for k in range(slides_y.shape[0]):
         z += _zeta2(x, y, state[k, 0], state[k, 1], state[k, 2], slides_y[k, 0],
                     0.5 * slides_y[k, 1], state[k, 3], state[k, 4])
     return z

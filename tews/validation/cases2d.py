@@ -440,8 +440,11 @@ def conical_island_metrics(ds, case: str = "B", despike: bool = True) -> dict:
     a single-output excursion of one column, measured at 67.5 deg (spacing 0.07 m): a column
     with one neighbour left whose depth solve went 12 -> 26 -> 72 -> 23 mm over four outputs
     gave a 7.9 cm "run-up" against 3.6 cm around it. Elsewhere it changes little (case B at
-    0.05 m: at most 3 %, 22.5 deg 6.55 -> 6.36 cm; 270 deg 9.84 -> 9.79 cm). ``max_runup`` of
-    the dataset is the raw maximum (``despike=False``).
+    0.05 m: at most 3 %, 22.5 deg 6.55 -> 6.36 cm; 270 deg 9.84 -> 9.79 cm). ``despike=False``
+    takes the dataset's ``max_runup``, the raw maximum over every step: case B at 0.05 m, the
+    front's run-up rises by at most 0.25 cm over the despiked series' (85 deg 6.54 -> 6.79 cm),
+    but 75 / 105 deg read 5.63 cm against 4.22 cm (lab 3.43 / 3.51 cm), a one-column spike
+    (mean error 22.9 % against 19.3 %).
 
     Three summaries, all reported: each angle's |relative error| (the issue's 20 % read per
     angle: ``within_20``), their mean (``mean_relative_error``), and the NTHMP benchmark's
