@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -72,6 +73,9 @@ class Run1D:
     slide_buf: np.ndarray
     ext: tuple
     stats: np.ndarray
+    # (highest, lowest) run-up over every step; empty without run-up output (RunupWriter)
+    runup_extremes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    land_at_low_x: bool = True  # which end of the domain is land (the higher bed)
     d_wet: float = 1e-6
     t: float = 0.0
     steps: int = 0
@@ -134,7 +138,10 @@ def build_run(scenario: Scenario) -> Run1D:
                 kernel_moments(num.kernel), slides, mt, ms,
                 np.zeros((max(slides.shape[0], 1), 5)), ext, stats, n0=n,
                 volume0=float(parts.volume.sum()),
-                d_wet=wet_threshold(float(parts.depth0.max())))
+                d_wet=wet_threshold(float(parts.depth0.max())),
+                runup_extremes=np.full(2 if scenario.outputs.runup else 0, np.nan),
+                land_at_low_x=bool(np.interp(scenario.domain.x[0], bed_x, bed_z)
+                                   >= np.interp(scenario.domain.x[1], bed_x, bed_z)))
     return run
 
 
@@ -187,7 +194,8 @@ def advance(run: Run1D, t_end: float) -> None:
         t, n, steps, status, bad = advance_sleep_1d(
             run.state, run.ids, run.n, run.config, run.flags, run.bed_x, run.bed_z, run.moments,
             run.slides, run.motion_t, run.motion_s, run.slide_buf, run.t, t_end, *run.ext,
-            run.stats, run.extra["sleep_window"], run.extra["sleep_params"])
+            run.stats, run.extra["sleep_window"], run.extra["sleep_params"], run.runup_extremes,
+            run.land_at_low_x, run.d_wet)
         run.t, run.n = t, n
         run.steps += steps
         if status != 0:
@@ -196,7 +204,8 @@ def advance(run: Run1D, t_end: float) -> None:
     t, n, steps, status, bad = ig.advance_1d(
         run.state, run.ids, run.n, run.config, run.flags, run.bed_x, run.bed_z, run.moments,
         run.slides,
-        run.motion_t, run.motion_s, run.slide_buf, run.t, t_end, *run.ext, run.stats)
+        run.motion_t, run.motion_s, run.slide_buf, run.t, t_end, *run.ext, run.stats,
+        run.runup_extremes, run.land_at_low_x, run.d_wet)
     run.t, run.n = t, n
     run.steps += steps
     if status != 0:
@@ -251,6 +260,7 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
     run.t = 0.0
     run.steps = 0
     run.stats[:] = 0.0
+    run.runup_extremes[:] = np.nan
     run.stats[ig.S_MIN_DEPTH] = np.inf
     _accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0}
@@ -318,12 +328,11 @@ class GaugeWriter:
 
 
 class RunupWriter:
-    """Shoreline position and run-up (its bed elevation) every output interval."""
+    """Shoreline position and run-up (its bed elevation) every output interval; max_runup and
+    min_runup are the extremes over every step (run.runup_extremes, kept by the step loop)."""
 
     def __init__(self, run: Run1D, n_times: int):
-        z_lo = np.interp(run.scenario.domain.x[0], run.bed_x, run.bed_z)
-        z_hi = np.interp(run.scenario.domain.x[1], run.bed_x, run.bed_z)
-        self.land_at_low_x = bool(z_lo >= z_hi)
+        self.land_at_low_x = run.land_at_low_x
         self.x = np.full(n_times, np.nan)
         self.z = np.full(n_times, np.nan)
 
@@ -333,12 +342,18 @@ class RunupWriter:
                                             run.d_wet, run.bed_x, run.bed_z, run.slide_buf,
                                             run.slides.shape[0] > 0)
 
-    def dataset(self) -> dict:
+    def dataset(self, extremes: np.ndarray) -> dict:
+        """``extremes``: the run's runup_extremes, every step's end (so every output but the
+        one at t = 0, hence fmax/fmin with the series')."""
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # never wet: NaN
+            highest = float(np.fmax(np.nanmax(self.z), extremes[0]))
+            lowest = float(np.fmin(np.nanmin(self.z), extremes[1]))
         return {
             "shoreline_x": (("time",), self.x, {"units": "m", "long_name": "shoreline position (most landward wet point)"}),
             "runup": (("time",), self.z, {"units": "m", "long_name": "shoreline elevation (run-up)"}),
-            "max_runup": ((), float(np.nanmax(self.z)), {"units": "m", "long_name": "maximum run-up"}),
-            "min_runup": ((), float(np.nanmin(self.z)), {"units": "m", "long_name": "maximum run-down (minimum shoreline elevation)"}),
+            "max_runup": ((), highest, {"units": "m", "long_name": "maximum run-up (over every step)"}),
+            "min_runup": ((), lowest, {"units": "m", "long_name": "maximum run-down (minimum shoreline elevation, over every step)"}),
         }
 
 
@@ -601,7 +616,7 @@ def _result(lp: _Loop, compile_seconds: float = 0.0):
         data_vars["energy"] = (("time",), lp.energy_series,
                                {"units": "J", "long_name": "total energy of the water (kinetic + potential)"})
     if runup_w is not None:
-        data_vars.update(runup_w.dataset())
+        data_vars.update(runup_w.dataset(lp.run.runup_extremes))
     if snap_w is not None:
         coords["snapshot_time"] = ("snapshot_time", np.array(snap_w.times, dtype=float), {"units": "s"})
         coords["particle"] = ("particle", np.arange(run.n0), {"long_name": "particle index"})
@@ -709,7 +724,8 @@ def _writer_arrays(lp: _Loop) -> dict:
         out.update({"gauge_eta": lp.gauge_w.eta, "gauge_depth": lp.gauge_w.depth,
                     "gauge_u": lp.gauge_w.u})
     if lp.runup_w is not None:
-        out.update({"runup_x": lp.runup_w.x, "runup_z": lp.runup_w.z})
+        out.update({"runup_x": lp.runup_w.x, "runup_z": lp.runup_w.z,
+                    "runup_extremes": lp.run.runup_extremes})
     if lp.snap_w is not None:
         out.update({f"snap_{k}": v for k, v in lp.snap_w.fields.items()})
     return out
@@ -763,6 +779,7 @@ def load_checkpoint(path) -> _Loop:
     if lp.runup_w is not None:
         lp.runup_w.x[...] = arrays["runup_x"]
         lp.runup_w.z[...] = arrays["runup_z"]
+        lp.run.runup_extremes[...] = arrays["runup_extremes"]
     if lp.snap_w is not None:
         for key in lp.snap_w.fields:
             lp.snap_w.fields[key][...] = arrays[f"snap_{key}"]

@@ -11,7 +11,7 @@ from one output time to the next and lets each writer record what the scenario a
   shoreline (TransectWriter; the 1D definition of tews.outputs.runup). Variables
   ``shoreline_x``/``shoreline_y``/``runup`` (transect, time), and ``max_runup``/``min_runup``
   (transect), the extremes over every step, not just the output times (the step loop tracks
-  them: tews.outputs.runup.track_runup_2d).
+  them: tews.outputs.runup2d.track_runup_2d).
 - maxima grid: ``max_eta``, ``max_depth``, ``max_speed`` (y, x), the maxima over the output
   times (every ``output_dt``) of the interpolated fields; NaN where never wet.
 - structures: ``force_x``/``force_y`` (structure, time), N. The value at time t_k is the mean
@@ -61,7 +61,7 @@ from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
 from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
-from tews.outputs import runup
+from tews.outputs import runup2d
 from tews.outputs.sample2d import sample_points_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
@@ -99,7 +99,7 @@ class Run2D:
     stats: np.ndarray
     force: np.ndarray
     impulse: np.ndarray
-    runup_lines: np.ndarray  # the transects (tews.outputs.runup RL_* columns)
+    runup_lines: np.ndarray  # the transects (tews.outputs.runup2d RL_* columns)
     runup_slot: np.ndarray  # work: each original particle's storage index
     runup_extremes: np.ndarray  # (highest, lowest) run-up so far along each transect, every step
     d_wet: float = 1e-6
@@ -191,10 +191,10 @@ def build_run_2d(scenario: Scenario) -> Run2D:
 
 def transect_lines(scenario: Scenario) -> np.ndarray:
     """The scenario's run-up transects as rows (x0, y0, ex, ey, length, band) of
-    tews.outputs.runup: from the seaward end, the unit direction landward, the length, and the
+    tews.outputs.runup2d: from the seaward end, the unit direction landward, the length, and the
     band's half-width, one particle spacing."""
     tr = scenario.outputs.transects
-    lines = np.zeros((len(tr), runup.N_RL))
+    lines = np.zeros((len(tr), runup2d.N_RL))
     for j, t in enumerate(tr):
         length = math.hypot(t.x[1] - t.x[0], t.y[1] - t.y[0])
         lines[j] = (t.x[0], t.y[0], (t.x[1] - t.x[0]) / length, (t.y[1] - t.y[0]) / length,
@@ -587,14 +587,14 @@ class TransectWriter:
     The particles within a band of half-width ``numerics.spacing`` around the segment are
     projected on it; the most landward one (largest distance from the first, seaward point;
     ties to the smaller original index) whose depth exceeds d_wet is the shoreline column
-    (tews.outputs.runup.shoreline_columns_2d). Its surface R = z_b + d is the run-up, and the
+    (tews.outputs.runup2d.shoreline_columns_2d). Its surface R = z_b + d is the run-up, and the
     shoreline is where the bed along the transect (sampled every spacing / 4) first reaches R
     landward of the column. At rest on a plane beach this is the still shoreline (R = 0) with
     no offset of half a particle spacing. NaN when no wet particle is in the band.
 
     ``runup`` and the shoreline are series at the output times; ``max_runup`` and
     ``min_runup`` are the extremes over every step of the run (the step loop folds each step's
-    run-up into run.runup_extremes, tews.outputs.runup.track_runup_2d), the lab's highest water
+    run-up into run.runup_extremes, tews.outputs.runup2d.track_runup_2d), the lab's highest water
     line, which a series sampled every 0.04 s misses when a run-up tongue is shorter-lived.
     """
 
@@ -616,14 +616,14 @@ class TransectWriter:
         s, n = run.state, run.n
         x, y, d = s[ig.X, :n], s[ig.Y, :n], s[ig.DEPTH, :n]
         column = np.empty(len(self.lines), dtype=np.int64)
-        runup.shoreline_columns_2d(x, y, d, run.ids[0], n, run.runup_lines, run.d_wet, column)
+        runup2d.shoreline_columns_2d(x, y, d, run.ids[0], n, run.runup_lines, run.d_wet, column)
         moving_bed = run.slides.shape[0] > 0
         kind, bx, bz, gx, gy, gz = run.bed[:6]
         for j, (f, px, py, zb_line) in enumerate(self.lines):
             i = int(column[j])
             if i < 0:
                 continue
-            r = runup.column_runup_2d(x, y, d, i, kind, bx, bz, gx, gy, gz, run.slide_buf,
+            r = runup2d.column_runup_2d(x, y, d, i, kind, bx, bz, gx, gy, gz, run.slide_buf,
                                       run.slides_y)
             if moving_bed:
                 zb_line = bed_at_points(run, px, py)
@@ -638,8 +638,8 @@ class TransectWriter:
             self.z[j, k] = r
 
     def dataset(self, extremes: np.ndarray) -> dict:
-        """``extremes``: the run's runup_extremes (it holds every output's value too, but the
-        first's when no step began there, hence fmax/fmin with the series')."""
+        """``extremes``: the run's runup_extremes, every step's end (so every output but the
+        one at t = 0, hence fmax/fmin with the series')."""
         dims = ("transect", "time")
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: never wet

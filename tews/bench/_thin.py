@@ -242,7 +242,7 @@ def _make(USE_CORR, USE_SLIDES, USE_FRICTION, USE_VISC, WALL_LO, WALL_HI):
     @nb.njit
     def advance(state, ids, n, config, flags, bed_x, bed_z, moments, slides, motion_t, motion_s,
                 slide_buf, t, t_end, ext_x, ext_u, ext_vol, ext_h, ext_depth, ext_alpha,
-                ext_corr, ext_parent, stats):
+                ext_corr, ext_parent, stats, runup_extremes, land_at_low_x, d_wet):
         steps = 0
         x = state[X]
         u = state[U]

@@ -143,7 +143,8 @@ def run_thin(scenario: dict) -> tuple[float, float, object]:
     t, n, steps, status, bad = advance(run.state, run.ids, run.n, run.config, run.flags,
                                        run.bed_x, run.bed_z, run.moments, run.slides,
                                        run.motion_t, run.motion_s, run.slide_buf, run.t,
-                                       float(sc.duration), *run.ext, run.stats)
+                                       float(sc.duration), *run.ext, run.stats,
+                                       run.runup_extremes, run.land_at_low_x, run.d_wet)
     loop = time.perf_counter() - t1
     if status != 0:
         S._fail(run, status, bad)

@@ -31,6 +31,7 @@ from tews.core.depth import depth_solve_1d
 from tews.core.friction import manning_friction
 from tews.core.momentum import gradient_correction_1d, pair_forces_1d
 from tews.core.neighbours import apply_order, build_extended, copy_to_images, is_sorted
+from tews.outputs.runup import track_shoreline_1d
 from tews.sources.landslide import add_slide_elevations, add_slide_gradients, slide_state
 
 X, U, VOL, HCONST, HMAX, DEPTH, H, ALPHA, ACC, CORR, RATE, DZDH, HBOUND = range(13)
@@ -196,10 +197,13 @@ def _enforce_order_and_ends(state, ids, n, config, flags, stats):
 @nb.njit(cache=True)
 def advance_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, motion_t, motion_s,
                slide_buf, t, t_end, ext_x, ext_u, ext_vol, ext_h, ext_depth, ext_alpha,
-               ext_corr, ext_parent, stats):
+               ext_corr, ext_parent, stats, runup_extremes, land_at_low_x, d_wet):
     """Step from t to t_end (the last step is shortened to land on t_end).
 
     Returns (t, n, steps, status, particle). ``state[ACC]`` must hold a(t) on entry.
+    ``runup_extremes`` (empty without run-up output) takes in the run-up after every step
+    (tews.outputs.runup.track_shoreline_1d; not at t: on a resumed run slide_buf is refilled
+    by the first step's evaluation).
     """
     steps = 0
     x = state[X]
@@ -207,6 +211,7 @@ def advance_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, moti
     acc = state[ACC]
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))
+    use_slides = slides.shape[0] > 0
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
@@ -250,6 +255,8 @@ def advance_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, moti
                 return t, n, steps, 1, i
             if s > stats[S_MAX_SPEED]:
                 stats[S_MAX_SPEED] = s
+        track_shoreline_1d(x, state[DEPTH], n, land_at_low_x, d_wet, bed_x, bed_z, slide_buf,
+                           use_slides, runup_extremes)
         steps += 1
     return t, n, steps, 0, -1
 

@@ -40,7 +40,7 @@ from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
 from tews.core.gridbed2d import smoothed_grid_bed
 from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
-from tews.outputs.runup import runup_candidates_2d, track_runup_2d
+from tews.outputs.runup2d import runup_candidates_2d, track_runup_2d
 from tews.sources.landslide import slide_state
 from tews.sources.landslide2d import add_smoothed_slides_2d
 
@@ -660,7 +660,8 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
 
     ``impulse[s] += integral of force[s] dt`` (trapezoid over the steps).
     ``runup_extremes[j]`` takes in the run-up along transect j (rows of ``runup_lines``,
-    tews.outputs.runup) at t and after every step (none when there are no transects).
+    tews.outputs.runup2d) after every step (none when there are no transects; not at t: on a
+    resumed run slide_buf is refilled by the first step's evaluation).
     Returns (t, n, steps, status, particle, ext_f, ext_i).
     """
     steps = 0
@@ -671,9 +672,6 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
     # the CFL step of the state in hand; each step's closing loop (kick_step) gives the next
     next_dt = cfl_step_2d(state, n, g, config[C_CFL]) if config[C_DT] <= 0.0 else 0.0
     ptr, candidates = _runup_candidates(state, ids, n, g, runup_lines, t_end - t)
-    track_runup_2d(state[X], state[Y], state[DEPTH], ids[0], n, runup_lines, d_wet, ptr,
-                   candidates, runup_slot, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
-                   slide_buf, slides_y, runup_extremes)
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]

@@ -37,6 +37,7 @@ from tews.core.depth import depth_solve_1d
 from tews.core.friction import manning_friction
 from tews.core.momentum import gradient_correction_1d, pair_forces_1d
 from tews.core.neighbours import build_extended, copy_to_images, is_sorted
+from tews.outputs.runup import track_shoreline_1d
 from tews.sources.landslide import add_slide_gradients, slide_state
 
 from tews.core.integrator import (  # the state/config layout is the integrator's
@@ -166,7 +167,8 @@ def accelerations_window(state, n, ws, we, config, flags, bed_x, bed_z, moments,
 @nb.njit(cache=True)
 def advance_sleep_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, motion_t,
                      motion_s, slide_buf, t, t_end, ext_x, ext_u, ext_vol, ext_h, ext_depth,
-                     ext_alpha, ext_corr, ext_parent, stats, window, sleep):
+                     ext_alpha, ext_corr, ext_parent, stats, window, sleep, runup_extremes,
+                     land_at_low_x, d_wet):
     """tews.core.integrator.advance_1d with the quiet water asleep (module notes).
 
     ``window`` (int64[4]): the awake window [ws, we) whose ``state[ACC]`` is valid on entry, and
@@ -181,6 +183,7 @@ def advance_sleep_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides
     kappa = 3.0 if kind == 0 else 2.0
     ws, we = window[W_S], window[W_E]
     eps_t = 1e-12 * max(1.0, abs(t_end))
+    use_slides = slides.shape[0] > 0
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
@@ -241,6 +244,8 @@ def advance_sleep_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides
             if s > stats[ig.S_MAX_SPEED]:
                 stats[ig.S_MAX_SPEED] = s
         window[W_AWAKE] += we - ws
+        track_shoreline_1d(x, state[DEPTH], n, land_at_low_x, d_wet, bed_x, bed_z, slide_buf,
+                           use_slides, runup_extremes)
         steps += 1
     window[W_S], window[W_E] = ws, we
     return t, n, steps, 0, -1

@@ -1,9 +1,11 @@
-"""Run-up along 2D transects (tews.outputs.runup, tews.simulation2d.TransectWriter).
+"""Run-up in 1D and along 2D transects (tews.outputs.runup, tews.simulation.RunupWriter,
+tews.simulation2d.TransectWriter).
 
 The shoreline column's pick against a brute-force search, independent of the particles'
 storage order; the step loop's tracking restricted to candidates picks the same column; and
 on a bore running up a beach, ``max_runup`` is the maximum over every step: a run with one
-output every 0.1 s gives the highest run-up that a run sampling every step records.
+output every 0.1 s gives the highest run-up that a run sampling every step records (in 1D
+too, with and without quiet water asleep).
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import numpy as np
 import pytest
 
 from tews.core.bed2d import TABLE
-from tews.outputs import runup
+from tews.outputs import runup2d as runup  # the 2D run-up functions
 
 BED = (TABLE, np.array([0.0, 1.0]), np.array([-0.2, 0.2]), np.zeros(2), np.zeros(2),
        np.zeros((2, 2)))  # a plane beach rising 0.4 m over x in [0, 1]
@@ -150,3 +152,35 @@ def test_max_runup_is_over_every_step_not_the_output_times(beach_runs):
     assert (coarse_series_max < fine_max - 1e-4).any(), (coarse_series_max, fine_max)
     assert (coarse_series_max <= coarse["max_runup"].values + 1e-12).all()
     assert (fine_max > 0.0).all()  # the bore ran up the beach
+
+
+BEACH_1D = {
+    "name": "bore-on-a-beach-1d",
+    "domain": {"x": [0.0, 1.6]},
+    "bed": BEACH["bed"],
+    "water": {"level": 0.0, "regions": [{"x": [1.35, 1.6], "level": 0.05}]},
+    "numerics": {"spacing": 0.01, "dt": 0.001},
+    "duration": 1.6,
+    "outputs": {"gauge_dt": 0.1, "runup": True},
+}
+
+
+@pytest.mark.parametrize("sleep", [False, True])
+def test_1d_max_runup_is_over_every_step(sleep):
+    """The 1D form of the test above, through both step loops (awake, and with quiet water
+    asleep: tews.core.sleep)."""
+    from tews.simulation import simulate
+
+    coarse_sc = copy.deepcopy(BEACH_1D)
+    coarse_sc["numerics"]["sleep"] = sleep
+    fine_sc = copy.deepcopy(coarse_sc)
+    fine_sc["outputs"]["gauge_dt"] = BEACH_1D["numerics"]["dt"]
+    coarse, _ = simulate(coarse_sc)
+    fine, _ = simulate(fine_sc)
+    assert coarse.attrs["n_steps"] == fine.attrs["n_steps"] == 1600
+    fine_max = float(np.nanmax(fine["runup"].values))
+    fine_min = float(np.nanmin(fine["runup"].values))
+    assert float(coarse["max_runup"]) == pytest.approx(fine_max, abs=1e-9)
+    assert float(coarse["min_runup"]) == pytest.approx(fine_min, abs=1e-9)
+    assert float(np.nanmax(coarse["runup"].values)) < fine_max - 1e-4
+    assert fine_max > 0.0
