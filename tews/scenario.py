@@ -319,6 +319,13 @@ class Transect(Strict):
     x: Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
     y: Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
 
+    @model_validator(mode="after")
+    def _has_a_direction(self):
+        if self.x[0] == self.x[1] and self.y[0] == self.y[1]:
+            raise ValueError(f"transect {self.name}: its two points are the same (a transect "
+                             "runs from its seaward point to its landward one)")
+        return self
+
 
 class MaxGrid(Strict):
     """A regular grid (2D) on which the maxima over time of eta, depth and speed are kept."""

@@ -5,6 +5,8 @@ run a short time and keep the invariants, or stop with the solver's own Simulati
 
 - every value finite, every depth positive, mass kept to round-off (counting what left through
   an open side);
+- a run-up transect's extremes over every step (``max_runup``, ``min_runup``) hold its output
+  series' extremes;
 - watertight: no particle outside a wall, none inside a structure, after any step (the step
   checks each drift: a particle carried past a wall or into a structure is reflected back and
   counted, ``wall_reflections`` / ``structure_reflections``; one still inside a structure
@@ -82,6 +84,12 @@ def valid_scenarios_2d(draw):
         "outputs": {"gauges": [{"name": "g", "x": _r(lx / 2), "y": _r(ly / 2)}],
                     "gauge_dt": 0.05},
     }
+    # a run-up transect anywhere (two distinct points): its extremes over every step
+    ends = [(_r(draw(st.floats(0.02, 0.98)) * lx), _r(draw(st.floats(0.02, 0.98)) * ly))
+            for _ in range(2)]
+    assume(abs(ends[0][0] - ends[1][0]) + abs(ends[0][1] - ends[1][1]) > 0.05)
+    sc["outputs"]["transects"] = [{"name": "t", "x": [ends[0][0], ends[1][0]],
+                                   "y": [ends[0][1], ends[1][1]]}]
     if draw(st.booleans()):  # a raised or lowered box of water: a dam break, or a hole
         a, b = draw(st.floats(0.0, 0.6)), draw(st.floats(0.0, 0.6))
         sc["water"]["regions"] = [{"x": [_r(a * lx), _r((a + 0.3) * lx)],
@@ -132,3 +140,14 @@ def test_random_2d_scenarios_keep_the_invariants_or_stop_cleanly(sc):
     for box in sc.get("structures", []):
         (bx0, bx1), (by0, by1) = box["x"], box["y"]
         assert not ((x > bx0) & (x < bx1) & (y > by0) & (y < by1)).any()
+    # the run-up extremes over every step hold the output series' extremes, and exist when
+    # any output saw the shoreline
+    series = ds["runup"].values[0]
+    highest, lowest = float(ds["max_runup"].values[0]), float(ds["min_runup"].values[0])
+    if np.isfinite(series).any():
+        assert highest >= np.nanmax(series) and lowest <= np.nanmin(series)
+        assert lowest <= highest
+        event("run-up: extremes above the series'" if highest > np.nanmax(series)
+              else "run-up: extremes at an output")
+    else:
+        event("run-up: never wet at an output")

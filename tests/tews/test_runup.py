@@ -184,3 +184,12 @@ def test_1d_max_runup_is_over_every_step(sleep):
     assert float(coarse["min_runup"]) == pytest.approx(fine_min, abs=1e-9)
     assert float(np.nanmax(coarse["runup"].values)) < fine_max - 1e-4
     assert fine_max > 0.0
+
+
+def test_a_transect_needs_two_distinct_points():
+    from tews.scenario import load_scenario
+
+    sc = copy.deepcopy(BEACH)
+    sc["outputs"]["transects"] = [{"name": "dot", "x": [0.5, 0.5], "y": [0.1, 0.1]}]
+    with pytest.raises(ValueError, match="transect dot: its two points are the same"):
+        load_scenario(sc)

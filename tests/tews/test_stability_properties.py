@@ -147,6 +147,11 @@ def test_random_valid_scenarios_keep_the_invariants_or_stop_cleanly(sc, tmp_path
         assert np.nanmax(e) - e[0] <= 1e-3 * scale
     eta = ds["eta"].values
     assert np.all(np.isfinite(eta) | np.isnan(ds["depth"].values))  # NaN only where dry
+    if "runup" in ds and np.isfinite(ds["runup"].values).any():
+        # the extremes over every step hold the output series' extremes
+        series = ds["runup"].values
+        assert float(ds["max_runup"]) >= np.nanmax(series)
+        assert float(ds["min_runup"]) <= np.nanmin(series)
 
 
 # ------------------------------------------------------------------------------ invalid input
