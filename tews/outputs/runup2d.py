@@ -73,12 +73,19 @@ def column_runup_2d(x, y, depth, i, bed_kind, bed_x, bed_z, grid_x, grid_y, grid
     return zb + slide_elevation_2d(slide_buf, slides_y, x[i], y[i]) + depth[i]
 
 
+@nb.njit(cache=True, inline="always")
+def _near(box, wide, j, x, y):
+    """(x, y) in transect j's widened band, its bounding box tested first (four comparisons
+    turn most particles away)."""
+    return (box[j, 0] <= x <= box[j, 1] and box[j, 2] <= y <= box[j, 3]
+            and _on_line(wide, j, x, y)[1])
+
+
 @nb.njit(cache=True, parallel=True)
 def runup_candidates_2d(x, y, pid, n, lines, reach):
     """(ptr, candidates): for each transect j, the original indices candidates[ptr[j]:ptr[j +
     1]] of the particles within ``reach`` of its band now (the ones that can be in the band
-    before the particles move farther than ``reach``). Each transect's bounding box turns most
-    particles away with four comparisons; the transects run in parallel."""
+    before the particles move farther than ``reach``); the transects run in parallel."""
     nt = lines.shape[0]
     wide = lines.copy()
     box = np.empty((nt, 4))
@@ -94,8 +101,7 @@ def runup_candidates_2d(x, y, pid, n, lines, reach):
     for j in nb.prange(nt):
         count = 0
         for i in range(n):
-            if (box[j, 0] <= x[i] <= box[j, 1] and box[j, 2] <= y[i] <= box[j, 3]
-                    and _on_line(wide, j, x[i], y[i])[1]):
+            if _near(box, wide, j, x[i], y[i]):
                 count += 1
         counts[j] = count
     ptr = np.zeros(nt + 1, dtype=np.int64)
@@ -105,8 +111,7 @@ def runup_candidates_2d(x, y, pid, n, lines, reach):
     for j in nb.prange(nt):
         k = ptr[j]
         for i in range(n):
-            if (box[j, 0] <= x[i] <= box[j, 1] and box[j, 2] <= y[i] <= box[j, 3]
-                    and _on_line(wide, j, x[i], y[i])[1]):
+            if _near(box, wide, j, x[i], y[i]):
                 candidates[k] = pid[i]
                 k += 1
     return ptr, candidates
