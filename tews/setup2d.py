@@ -18,7 +18,8 @@ S is the kernel sum of the infinite lattice, sum_jk dx dy W(|(j dx, k dy)|, h0),
 summation reproduces d0 exactly in uniform water (as in tews.setup for 1D).
 
 Smoothing length h_i = h0_i (d0_i / d_i)^(1/2), h0_i = h_factor sqrt(dx dy), stored as
-h_const_i = h0_i d0_i^(1/2); thin-film bound h_max_i = h0_i / min_depth_factor^(1/2).
+h_const_i = h0_i d0_i^(1/2); thin-film bound h_max_i = h0_i / min_depth_factor^(1/2), and no
+more than the basin allows (``basin_h_cap``: the support fits between opposite sides).
 
 Still water on the square lattice. For most (kernel, h_factor) the lattice itself is linearly
 unstable: still water on a flat bed does not stay still. Round-off grows as e^(sigma t),
@@ -168,6 +169,7 @@ def layout_2d(scenario: Scenario) -> Particles2D:
     parts = {k: [] for k in ("x", "y", "u", "v", "volume", "depth0", "h_const", "h_max",
                              "spacing")}
     floor = max(num.min_depth_factor, 1e-12)
+    h_fit = basin_h_cap(scenario)
     for x, y, dx, dy in lattices:
         keep = _outside_structures(scenario, x, y, 0.25 * min(dx, dy))
         x, y = x[keep], y[keep]
@@ -185,12 +187,30 @@ def layout_2d(scenario: Scenario) -> Particles2D:
         parts["volume"].append(d0 * dx * dy / norm)
         parts["depth0"].append(d0)
         parts["h_const"].append(h0 * np.sqrt(d0))
-        parts["h_max"].append(np.full(d0.size, h0 / math.sqrt(floor)))
+        parts["h_max"].append(np.full(d0.size, min(h0 / math.sqrt(floor), h_fit)))
         parts["spacing"].append(np.full(d0.size, math.sqrt(dx * dy)))
     out = {k: np.concatenate(v).astype(np.float64) for k, v in parts.items()}
     if out["x"].size == 0:
         raise ValueError("water: the scenario has no water in the domain (every column is dry)")
     return Particles2D(**out)
+
+
+def basin_h_cap(scenario: Scenario) -> float:
+    """The largest smoothing length whose support fits across the basin: kappa h <= the
+    domain's smaller extent.
+
+    The walls' images (tews.boundaries.walls.build_images) are one reflection per side within
+    reach (both sides of an axis in a narrow basin) and one per corner. With kappa h <= W, the
+    distance between two opposite sides, that set is complete: every image of a higher order
+    (a mirror of a mirror) lies at least W from every real particle, beyond any pair's reach.
+    A thinning film's h grows as h0 (d0 / d)^(1/2) toward the thin-film cap (100 h0 by
+    default), which in a narrow channel can be wider than the channel: in a 0.3 m channel
+    (spacing 0.04 m, quintic 1.3) the front of a dry-bed dam break reaches h 0.31 m, a support
+    of 0.93 m, by 0.6 s (tews.validation.stability's ``ritter-2d``). Cases whose basin is wide
+    against h never reach it.
+    """
+    (x0, x1), (y0, y1) = scenario.domain.x, scenario.domain.y
+    return min(x1 - x0, y1 - y0) / SUPPORT[scenario.numerics.kernel]
 
 
 def _depths(scenario, x, y):

@@ -528,14 +528,17 @@ def sample(run: Run2D, x, y) -> np.ndarray:
     y = np.ascontiguousarray(y, dtype=np.float64).ravel()
     s, n = run.state, run.n
     kappa = 3.0 if run.kernel_id == 0 else 2.0
-    cap = 4 * n
-    tx, ty = np.empty(cap), np.empty(cap)
-    src, code = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
     is_wall = np.ones(4, dtype=np.int64)  # images on every side (open sides copy, see walls)
     for k, side in enumerate((ig.F_WALL_XLO, ig.F_WALL_XHI, ig.F_WALL_YLO, ig.F_WALL_YHI)):
         is_wall[k] = run.flags[side]
     bounds = run.config[ig.C_XLO:ig.C_YHI + 1].copy()
-    total = build_images(s[ig.X], s[ig.Y], s[ig.H], n, bounds, is_wall, kappa, tx, ty, src, code)
+    cap, total = 0, 4 * n  # up to 8 images a particle in a narrow basin: grow when short
+    while total > cap:
+        cap = total
+        tx, ty = np.empty(cap), np.empty(cap)
+        src, code = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+        total = build_images(s[ig.X], s[ig.Y], s[ig.H], n, bounds, is_wall, kappa, tx, ty,
+                             src, code)
     src, code = src[:total], code[:total]
     su, sv = image_signs_array(code)
     zb = column_bed(run)

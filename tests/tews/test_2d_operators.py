@@ -313,48 +313,55 @@ def test_depth_solve_holds_h_at_a_degenerate_root():
     assert np.array_equal(d[rest], d_free[rest]) and np.array_equal(h[rest], h_free[rest])
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_wall_images_exist_wherever_a_real_partner_reaches(seed):
+@pytest.mark.parametrize("seed,width", [(0, 0.6), (1, 0.6), (2, 0.6), (3, 0.6), (4, 0.12),
+                                        (5, 0.12)])
+def test_wall_images_exist_wherever_a_real_partner_reaches(seed, width):
     """tews.boundaries.walls.build_images (the side's reach kept per bin along it): every
     mirror point of a particle across a side (and across two sides, near a corner) that lies
     within kappa max(h_i, h_j) of some real particle j is an image, checked by brute force on
-    random clouds with a few large-h particles near the sides; and the local rule makes fewer
-    images than one largest h per side would."""
+    random clouds with a few large-h particles near the sides; in a basin 0.12 m wide, narrower
+    than two reaches, across both sides of an axis (build_images mirrored across the nearer one
+    only until 2026-12-17); and the local rule makes fewer images than one largest h per side
+    would."""
     from tews.boundaries.walls import MARGIN, build_images
 
     rng = np.random.default_rng(seed)
     n, kappa = 400, 2.0
-    bounds = np.array([0.0, 1.6, 0.0, 0.6])
+    bounds = np.array([0.0, 1.6, 0.0, width])
     x = rng.uniform(0.0, 1.6, n)
-    y = rng.uniform(0.0, 0.6, n)
+    y = rng.uniform(0.0, width, n)
     h = rng.uniform(0.01, 0.02, n)
     big = rng.choice(n, 4, replace=False)
-    h[big] = rng.uniform(0.05, 0.08, 4)
+    h[big] = rng.uniform(0.05, 0.08, 4) * min(1.0, width / 0.16)  # kappa h within the width
     x[big[:2]] = rng.uniform(0.0, 0.05, 2)  # near x = 0 and y = 0
-    y[big[2:]] = rng.uniform(0.0, 0.05, 2)
+    y[big[2:]] = rng.uniform(0.0, 0.05, 2) * width / 0.6
     is_wall = np.array([1, 0, 1, 1], dtype=np.int64)
-    cap = 4 * n
+    cap = 9 * n
     tx, ty = np.empty(cap), np.empty(cap)
     src, code = np.empty(cap, np.int64), np.empty(cap, np.int64)
     total = build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, src, code)
-    made = {(int(src[k]), int(code[k]) & 3) for k in range(n, total)}
+    made = {(int(src[k]), round(float(tx[k]), 12), round(float(ty[k]), 12))
+            for k in range(n, total)}
+    both_sides = 0
     for i in range(n):
-        mirrors = []
-        for bit, lo_hi in ((1, (0, 1)), (2, (2, 3))):
-            coord = x[i] if bit == 1 else y[i]
-            near = min((0, coord - bounds[lo_hi[0]]), (1, bounds[lo_hi[1]] - coord),
-                       key=lambda t: t[1])  # build_images mirrors across the nearer side
-            side = bounds[lo_hi[near[0]]]
-            mirrors.append((bit, 2 * side - coord))
-        (bx, gx), (by, gy) = mirrors
-        for mask, px, py in ((1, gx, y[i]), (2, x[i], gy), (3, gx, gy)):
-            r = np.hypot(px - x, py - y)
-            if np.any(r < kappa * np.maximum(h[i], h)):
-                assert (i, mask) in made, (i, mask)
+        xs = [x[i], 2 * bounds[0] - x[i], 2 * bounds[1] - x[i]]
+        ys = [y[i], 2 * bounds[2] - y[i], 2 * bounds[3] - y[i]]
+        for sx in range(3):
+            for sy in range(3):
+                if sx == sy == 0:
+                    continue
+                px, py = xs[sx], ys[sy]
+                r = np.hypot(px - x, py - y)
+                if np.any(r < kappa * np.maximum(h[i], h)):
+                    assert (i, round(float(px), 12), round(float(py), 12)) in made, (i, sx, sy)
+                    both_sides += sy == 2 and abs(y[i] - bounds[2]) < kappa * h[i]
+    if width < 0.2:  # the narrow basin has particles mirrored across both y sides
+        assert both_sides > 0
     # one largest h per side (the former rule) would mirror far more
     reach = MARGIN * kappa * h
-    h_side = h[(x < reach) | (y < reach) | (1.6 - x < reach) | (0.6 - y < reach)].max()
+    h_side = h[(x < reach) | (y < reach) | (1.6 - x < reach) | (width - y < reach)].max()
     near_any = ((x < MARGIN * kappa * np.maximum(h, h_side)) | (y < MARGIN * kappa * np.maximum(h, h_side))
                 | (1.6 - x < MARGIN * kappa * np.maximum(h, h_side))
-                | (0.6 - y < MARGIN * kappa * np.maximum(h, h_side)))
-    assert total - n < near_any.sum()
+                | (width - y < MARGIN * kappa * np.maximum(h, h_side)))
+    if width >= 0.2:
+        assert total - n < near_any.sum()

@@ -46,6 +46,15 @@ def test_lake_over_steep_bed_stays_at_rest_after_a_converged_settle():
     assert d["settle_steps"] < 20000  # the settle converged (it stops early when at rest)
 
 
+def test_dry_bed_dam_break_in_a_narrow_channel_stays_one_dimensional():
+    """1 m of water released down a 0.3 m channel: the front's h grows past half the width, so
+    its particles reach both side walls; with images across both (tews.boundaries.walls) the
+    flow stays one-dimensional, no particle is pushed into a wall. Before: 851 reflections."""
+    d = _RESULTS.get("ritter-2d") or st.run_case(st.case("ritter-2d")).as_dict()
+    assert d["wall_reflections"] == 0
+    assert d["largest_lateral_speed_m_s"] < 1e-6
+
+
 def test_volume_ratio_is_1000x():
     d = _RESULTS.get("volumes-1000x") or st.run_case(st.case("volumes-1000x")).as_dict()
     assert d["volume_ratio"] >= 1000.0

@@ -1,7 +1,14 @@
 """Walls and open sides in 2D by image (ghost) particles, on the four sides of the domain.
 
 Every real particle within reach of a side gets an image mirrored across it (and, near a corner,
-a third image mirrored across both sides). An image carries its parent's volume, depth, h and
+one more mirrored across both sides). In a basin narrower than two reaches a particle can be
+within reach of both sides of an axis, and is mirrored across each (until 2026-12-17 only
+across the lower one: in a 0.32 m channel the front particles of a dry-bed dam break missed
+the images across the upper wall of rows 0.14-0.18 m from it, an asymmetric push of 0.09
+m/s^2 at rest that drove particles into the walls, 851 reflections in 189 steps).
+Completeness: an image of second order (a mirror of a mirror) lies at least W from every real
+particle, W the distance between the two sides, so with kappa h <= W (the smoothing length's
+cap, tews.setup2d.basin_h_cap) the first-order images are all a pair can reach. An image carries its parent's volume, depth, h and
 grad-h factor alpha; its velocity is mirrored across a ``wall`` (the normal component changes
 sign: no flow through the wall, the same ghost treatment as the 1D solver) and copied across an
 ``open`` side (zero normal gradient: water leaves without a reflection, and a particle that
@@ -90,6 +97,30 @@ def _side_reach(x, y, h, n, bounds, kappa):
     return cover
 
 
+@nb.njit(cache=True, inline="always")
+def _put_image(i, sx, sy, x, y, x_lo, x_hi, y_lo, y_hi, is_wall, k, cap, tx, ty, tsrc, tcode):
+    """Write the image of i at slot k (when it fits) and return k + 1. sx, sy: 0 no mirror on
+    that axis, 1 across the lower side, 2 across the upper one."""
+    if k < cap:
+        negu = 0
+        negv = 0
+        gx = x[i]
+        gy = y[i]
+        if sx == 1:
+            gx, negu = 2.0 * x_lo - x[i], is_wall[SIDE_XLO]
+        elif sx == 2:
+            gx, negu = 2.0 * x_hi - x[i], is_wall[SIDE_XHI]
+        if sy == 1:
+            gy, negv = 2.0 * y_lo - y[i], is_wall[SIDE_YLO]
+        elif sy == 2:
+            gy, negv = 2.0 * y_hi - y[i], is_wall[SIDE_YHI]
+        tx[k] = gx
+        ty[k] = gy
+        tsrc[k] = i
+        tcode[k] = (1 if sx else 0) | (2 if sy else 0) | (negu << 2) | (negv << 3)
+    return k + 1
+
+
 @nb.njit(cache=True)
 def build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, tsrc, tcode):
     """Real particles then their images into tx, ty, tsrc (parent), tcode; returns the total.
@@ -113,49 +144,28 @@ def build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, tsrc, tcode):
         hi = h[i]
         by = _side_bin(y[i], y_lo, inv_wy)
         bx = _side_bin(x[i], x_lo, inv_wx)
-        mx = 0
-        my = 0
-        gx = 0.0
-        gy = 0.0
-        negu = 0
-        negv = 0
-        if x[i] - x_lo < MARGIN * kappa * max(hi, cover[SIDE_XLO, by]):
-            mx = 1
-            gx = 2.0 * x_lo - x[i]
-            negu = is_wall[SIDE_XLO]
-        elif x_hi - x[i] < MARGIN * kappa * max(hi, cover[SIDE_XHI, by]):
-            mx = 1
-            gx = 2.0 * x_hi - x[i]
-            negu = is_wall[SIDE_XHI]
-        if y[i] - y_lo < MARGIN * kappa * max(hi, cover[SIDE_YLO, bx]):
-            my = 1
-            gy = 2.0 * y_lo - y[i]
-            negv = is_wall[SIDE_YLO]
-        elif y_hi - y[i] < MARGIN * kappa * max(hi, cover[SIDE_YHI, bx]):
-            my = 1
-            gy = 2.0 * y_hi - y[i]
-            negv = is_wall[SIDE_YHI]
-        if mx == 1:
-            if k < cap:
-                tx[k] = gx
-                ty[k] = y[i]
-                tsrc[k] = i
-                tcode[k] = 1 | (negu << 2)
-            k += 1
-        if my == 1:
-            if k < cap:
-                tx[k] = x[i]
-                ty[k] = gy
-                tsrc[k] = i
-                tcode[k] = 2 | (negv << 3)
-            k += 1
-        if mx == 1 and my == 1:
-            if k < cap:
-                tx[k] = gx
-                ty[k] = gy
-                tsrc[k] = i
-                tcode[k] = 3 | (negu << 2) | (negv << 3)
-            k += 1
+        # the sides within reach: both of an axis when the basin is narrower than two reaches
+        # (a narrow channel); tews.setup2d.basin_h_cap keeps kappa h within the width, so the
+        # first-order images are all there is to reach (module docstring)
+        near_xlo = x[i] - x_lo < MARGIN * kappa * max(hi, cover[SIDE_XLO, by])
+        near_xhi = x_hi - x[i] < MARGIN * kappa * max(hi, cover[SIDE_XHI, by])
+        near_ylo = y[i] - y_lo < MARGIN * kappa * max(hi, cover[SIDE_YLO, bx])
+        near_yhi = y_hi - y[i] < MARGIN * kappa * max(hi, cover[SIDE_YHI, bx])
+        # x mirrors, then y mirrors, then corners (the order images always had: a basin wide
+        # enough for one side per axis gives the points in the same order as before)
+        for sx in range(1, 3):
+            if near_xlo if sx == 1 else near_xhi:
+                k = _put_image(i, sx, 0, x, y, x_lo, x_hi, y_lo, y_hi, is_wall, k, cap, tx, ty,
+                               tsrc, tcode)
+        for sy in range(1, 3):
+            if near_ylo if sy == 1 else near_yhi:
+                k = _put_image(i, 0, sy, x, y, x_lo, x_hi, y_lo, y_hi, is_wall, k, cap, tx, ty,
+                               tsrc, tcode)
+        for sx in range(1, 3):
+            for sy in range(1, 3):
+                if (near_xlo if sx == 1 else near_xhi) and (near_ylo if sy == 1 else near_yhi):
+                    k = _put_image(i, sx, sy, x, y, x_lo, x_hi, y_lo, y_hi, is_wall, k, cap, tx,
+                                   ty, tsrc, tcode)
     return k
 
 

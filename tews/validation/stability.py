@@ -413,6 +413,92 @@ CASES.append(HardCase(
     extra=_lake_2d_extra))
 
 
+# ------------------------------------------------------------------------- more 2D hard cases
+# The 1D set's dry bed, fast slide, run-up and long run, in 2D (a channel or basin with walls).
+
+def _ritter_2d() -> dict:
+    """1 m of water in a 0.3 m wide channel released onto a dry bed (spacing 0.04 m, 0.6 s)."""
+    return {"name": "ritter-2d", "dim": 2,
+            "domain": {"x": [0.0, 5.0], "y": [0.0, 0.3]}, "bed": {"kind": "flat", "z": 0.0},
+            "water": {"level": -1.0, "regions": [{"x": [0.0, 1.0], "y": [0.0, 0.3],
+                                                  "level": 1.0}]},
+            "walls": {"x_min": "wall", "x_max": "open", "y_min": "wall", "y_max": "wall"},
+            "physics": {"viscosity": {"alpha": 0.5, "epsilon": 0.01}},
+            "numerics": {"spacing": 0.04, "kernel": "quintic", "h_factor": 1.3, "cfl": 0.25},
+            "duration": 0.6,
+            "outputs": {"gauges": [{"name": "G2", "x": 2.0, "y": 0.15}], "gauge_dt": 0.02}}
+
+
+def _slide_2d() -> dict:
+    """The 1D thick, fast slide (T = d/2 = 5 cm, ut = sqrt(g d), 15 degrees) 0.3 m wide in a
+    0.6 m wide basin (spacing 0.02 m, 1 s)."""
+    sc = _slide()
+    theta = 15.0
+    x0 = sc["landslides"][0]["x0"]
+    sc.update({"name": "thick-fast-slide-2d", "dim": 2,
+               "domain": {"x": sc["domain"]["x"], "y": [0.0, 0.6]},
+               "walls": {"x_min": "wall", "x_max": "open", "y_min": "wall", "y_max": "wall"},
+               "numerics": {"spacing": 0.02, "kernel": "wendland", "h_factor": 0.96,
+                            "cfl": 0.25},
+               "outputs": {"gauges": [{"name": "above", "x": round(x0, 6), "y": 0.3}],
+                           "gauge_dt": 0.01,
+                           "transects": [{"name": "centre", "x": [1.0, -0.3],
+                                          "y": [0.3, 0.3]}]}})
+    sc["landslides"][0].update({"width": 0.3, "y0": 0.3, "slope_deg": theta})
+    return sc
+
+
+def _beach_2d() -> dict:
+    """A 5 cm strip of raised water in 0.1 m of water falls into a bore that runs up a 1:1.7
+    (30 degree) beach and back (spacing 0.025 m, 3 s; the run-up tests' scene, longer)."""
+    return {"name": "bore-on-beach-2d", "dim": 2,
+            "domain": {"x": [0.0, 1.6], "y": [0.0, 0.3]},
+            "bed": {"kind": "slope", "x0": 0.6, "z0": 0.0, "slope_deg": 30.0, "z_min": -0.1},
+            "water": {"level": 0.0, "regions": [{"x": [1.35, 1.6], "y": [0.0, 0.3],
+                                                 "level": 0.05}]},
+            "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
+            "numerics": {"spacing": 0.025, "kernel": "quintic", "h_factor": 1.3, "cfl": 0.25},
+            "duration": 3.0,
+            "outputs": {"gauge_dt": 0.02,
+                        "transects": [{"name": "centre", "x": [1.0, 0.0], "y": [0.15, 0.15]}]}}
+
+
+def _channel_extra(ds, run):
+    """The largest speed across the channel: the flow is one-dimensional, so any is spurious."""
+    from tews.core import integrator2d as ig2
+
+    return {"largest_lateral_speed_m_s": float(np.abs(run.state[ig2.V, :run.n]).max())}
+
+
+def _runup_2d_extra(ds, run):
+    return {"runup_m": float(ds["max_runup"].values[0]),
+            "rundown_m": float(ds["min_runup"].values[0])}
+
+
+def _thacker_2d_long() -> dict:
+    sc = get_case("thacker-2d", spacing=0.1, periods=10.0)
+    sc["name"] = "thacker-2d-10-periods"
+    return sc
+
+
+CASES.extend([
+    HardCase("ritter-2d", "2D: dry-bed dam break 1.0 m in a 0.3 m channel, spacing 0.04 m, 0.6 s",
+             _ritter_2d, Bounds(energy_growth=1e-4, max_speed_m_s=2.0 * math.sqrt(G * 1.0) * 1.05),
+             speed_note="2 sqrt(g d0) (+5 %): the exact front speed", extra=_channel_extra),
+    HardCase("thick-fast-slide-2d", "2D: the thick fast slide, 0.3 m wide, spacing 0.02 m, 1 s",
+             _slide_2d,
+             Bounds(energy_growth=None, max_speed_m_s=3.0 * math.sqrt(G * 0.1) + math.sqrt(G * 0.1)),
+             speed_note="ut + 3 sqrt(g d)", energy_note="the slide does work: reported",
+             extra=_runup_2d_extra),
+    HardCase("bore-on-beach-2d", "2D: a bore up and down a 30 degree beach, spacing 0.025 m, 3 s",
+             _beach_2d, Bounds(energy_growth=1e-4, max_speed_m_s=2.0 * math.sqrt(G * 0.15)),
+             speed_note="2 sqrt(g (d + H))", extra=_runup_2d_extra),
+    HardCase("thacker-2d-10-periods", "2D: Thacker's paraboloid, 10 periods (45 s), spacing 0.1 m",
+             _thacker_2d_long, Bounds(energy_growth=1e-4, max_speed_m_s=None),
+             speed_note="reported"),
+])
+
+
 def case(name: str) -> HardCase:
     for c in CASES:
         if c.name == name:
