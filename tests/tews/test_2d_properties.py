@@ -49,7 +49,7 @@ def _r(v, nd=4):
 @st.composite
 def valid_scenarios_2d(draw):
     lx = _r(draw(st.floats(1.0, 3.0)), 3)
-    ly = _r(draw(st.floats(0.4, 1.2)), 3)
+    ly = _r(draw(st.floats(0.15, 1.2)), 3)  # down to narrow channels (both walls in reach)
     level = _r(draw(st.floats(0.05, 0.3)))
     bed_kind = draw(st.sampled_from(["flat", "slope", "grid"]))
     if bed_kind == "flat":
