@@ -203,7 +203,7 @@ def basin_h_cap(scenario: Scenario) -> float:
     reach (both sides of an axis in a narrow basin) and one per corner. With kappa h <= W, the
     distance between two opposite sides, that set is complete: every image of a higher order
     (a mirror of a mirror) lies at least W from every real particle, beyond any pair's reach.
-    A thinning film's h grows as h0 (d0 / d)^(1/2) toward the thin-film cap (100 h0 by
+    A thinning film's h grows as h0 (d0 / d)^(1/2) toward the thin-film cap (10 h0 by
     default), which in a narrow channel can be wider than the channel: in a 0.3 m channel
     (spacing 0.04 m, quintic 1.3) the front of a dry-bed dam break reaches h 0.31 m, a support
     of 0.93 m, by 0.6 s (tews.validation.stability's ``ritter-2d``). Cases whose basin is wide

@@ -43,8 +43,8 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 import time
+import warnings
 
 # the OpenMP wait policy of the parallel 2D loops is set in tews/__init__.py
 from dataclasses import dataclass, field
@@ -627,7 +627,7 @@ class TransectWriter:
             if i < 0:
                 continue
             r = runup2d.column_runup_2d(x, y, d, i, kind, bx, bz, gx, gy, gz, run.slide_buf,
-                                      run.slides_y)
+                                        run.slides_y)
             if moving_bed:
                 zb_line = bed_at_points(run, px, py)
             x0, y0, ex, ey = run.runup_lines[j, :4]
@@ -807,8 +807,6 @@ def lattice_message(scenario: Scenario) -> str | None:
 def warn_lattice(scenario: Scenario) -> None:
     """A RuntimeWarning when ``lattice_message`` has something to say (pointed at the caller of
     tews.simulation.simulate / resume, the usual way in)."""
-    import warnings
-
     msg = lattice_message(scenario)
     if msg is not None:
         warnings.warn(msg, RuntimeWarning, stacklevel=4)
@@ -1050,8 +1048,6 @@ def save_checkpoint_2d(lp: _Loop2D, directory=None, tag: str = ""):
 
 def _restore_loop(lp: _Loop2D, path: str, arrays: dict, meta: dict) -> None:
     """Put a checkpoint's state into a loop freshly prepared for its scenario."""
-    import warnings
-
     from tews import checkpoint as ck
 
     run = lp.run
