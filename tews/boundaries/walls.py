@@ -8,10 +8,11 @@ the images across the upper wall of rows 0.14-0.18 m from it, an asymmetric push
 m/s^2 at rest that drove particles into the walls, 851 reflections in 189 steps).
 Completeness: an image of second order (a mirror of a mirror) lies at least W from every real
 particle, W the distance between the two sides, so with kappa h <= W (the smoothing length's
-cap, tews.setup2d.basin_h_cap) the first-order images are all a pair can reach. An image carries its parent's volume, depth, h and
-grad-h factor alpha; its velocity is mirrored across a ``wall`` (the normal component changes
-sign: no flow through the wall, the same ghost treatment as the 1D solver) and copied across an
-``open`` side (zero normal gradient: water leaves without a reflection, and a particle that
+cap, tews.setup2d.basin_h_cap) the first-order images are all a pair can reach.
+
+An image carries its parent's volume, depth, h and grad-h factor alpha; its velocity is
+mirrored across a ``wall`` (the normal component changes sign: no flow through the wall, the
+same ghost treatment as the 1D solver) and copied across an ``open`` side (zero normal gradient: water leaves without a reflection, and a particle that
 crosses an open side is removed and its volume counted as outflow).
 
 Reach. An image of i interacts with a real j when their distance is below kappa max(h_i, h_j).
