@@ -55,6 +55,24 @@ def test_dry_bed_dam_break_in_a_narrow_channel_stays_one_dimensional():
     assert d["largest_lateral_speed_m_s"] < 1e-6
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "measured 1.04 m/s across the channel at 1 s (2026-12-17; the largest speed along it is "
+    "4.0 m/s): round-off asymmetry grows exponentially in the expanding 2D dam-break flow "
+    "(1e-13 m/s at 0.3 s, 0.02 m/s at 0.6 s in a dry-bed run) for every kernel tried, "
+    "0.3-1.5 m/s by 1-2 s (quintic 0.9, wendland 0.96 / 1.3, cubic 1.3, Johnson 1.18 / 1.3 at "
+    "1 s; quintic 1.3 on the dry bed stays at 1e-5 m/s at 1 s but reaches 0.34 m/s at spacing "
+    "0.01 m, 0.40 m/s by 2 s and 0.75 m/s over the wet bed): a particle-disorder instability "
+    "that needs a regularisation (particle shifting, XSPH) not yet in the solver. Bound: 5 % "
+    "of sqrt(g d0)"))
+def test_channel_dam_break_stays_one_dimensional():
+    """0.5 m onto a 1 cm wet bed down a 0.64 m channel: the depth-averaged flow is
+    one-dimensional, so the speed across the channel must stay a small fraction of the wave
+    speed (5 % of sqrt(g d0), 0.11 m/s)."""
+    d = (_RESULTS.get("dam-break-channel-2d")
+         or st.run_case(st.case("dam-break-channel-2d")).as_dict())
+    assert d["largest_lateral_speed_m_s"] < 0.05 * np.sqrt(9.81 * 0.5)
+
+
 def test_volume_ratio_is_1000x():
     d = _RESULTS.get("volumes-1000x") or st.run_case(st.case("volumes-1000x")).as_dict()
     assert d["volume_ratio"] >= 1000.0

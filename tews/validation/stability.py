@@ -475,6 +475,21 @@ def _runup_2d_extra(ds, run):
             "rundown_m": float(ds["min_runup"].values[0])}
 
 
+def _dam_break_channel_2d() -> dict:
+    """0.5 m of water released onto a 1 cm wet bed down a 0.64 m channel open at its end, the
+    dam break on the column's kernel (Johnson 1.18), spacing 0.03 m, 1 s. The flow is
+    one-dimensional: any speed across the channel is spurious."""
+    return {"name": "dam-break-channel-2d", "dim": 2,
+            "domain": {"x": [0.0, 4.0], "y": [0.0, 0.64]}, "bed": {"kind": "flat", "z": 0.0},
+            "water": {"level": 0.01, "regions": [{"x": [0.0, 0.8], "y": [0.0, 0.64],
+                                                  "level": 0.5}]},
+            "walls": {"x_min": "wall", "x_max": "open", "y_min": "wall", "y_max": "wall"},
+            "physics": {"viscosity": {"alpha": 0.5, "epsilon": 0.01}},
+            "numerics": {"spacing": 0.03, "kernel": "johnson", "h_factor": 1.18, "cfl": 0.25},
+            "duration": 1.0,
+            "outputs": {"gauges": [{"name": "G2", "x": 2.0, "y": 0.32}], "gauge_dt": 0.02}}
+
+
 def _thacker_2d_long() -> dict:
     sc = get_case("thacker-2d", spacing=0.1, periods=10.0)
     sc["name"] = "thacker-2d-10-periods"
@@ -493,6 +508,10 @@ CASES.extend([
     HardCase("bore-on-beach-2d", "2D: a bore up and down a 30 degree beach, spacing 0.025 m, 3 s",
              _beach_2d, Bounds(energy_growth=1e-4, max_speed_m_s=2.0 * math.sqrt(G * 0.15)),
              speed_note="2 sqrt(g (d + H))", extra=_runup_2d_extra),
+    HardCase("dam-break-channel-2d", "2D: 0.5 m onto a 1 cm wet bed down a 0.64 m channel, "
+             "Johnson 1.18, spacing 0.03 m, 1 s", _dam_break_channel_2d,
+             Bounds(energy_growth=1e-4, max_speed_m_s=2.0 * math.sqrt(G * 0.5) * 1.05),
+             speed_note="2 sqrt(g d0) (+5 %)", extra=_channel_extra),
     HardCase("thacker-2d-10-periods", "2D: Thacker's paraboloid, 10 periods (45 s), spacing 0.1 m",
              _thacker_2d_long, Bounds(energy_growth=1e-4, max_speed_m_s=None),
              speed_note="reported"),
