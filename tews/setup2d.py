@@ -205,8 +205,9 @@ def basin_h_cap(scenario: Scenario) -> float:
     (a mirror of a mirror) lies at least W from every real particle, beyond any pair's reach.
     A thinning film's h grows as h0 (d0 / d)^(1/2) toward the thin-film cap (10 h0 by
     default), which in a narrow channel can be wider than the channel: in a 0.3 m channel
-    (spacing 0.04 m, quintic 1.3) the front of a dry-bed dam break reaches h 0.31 m, a support
-    of 0.93 m, by 0.6 s (tews.validation.stability's ``ritter-2d``). Cases whose basin is wide
+    (spacing 0.04 m, quintic 1.3) the front of a dry-bed dam break reaches h 0.113 m uncapped,
+    a support of 0.34 m, by 0.6 s (tews.validation.stability's ``ritter-2d``; capped at 0.1 m
+    its leading particle ends 7 cm behind, 3.17 against 3.24 m). Cases whose basin is wide
     against h never reach it.
     """
     (x0, x1), (y0, y1) = scenario.domain.x, scenario.domain.y

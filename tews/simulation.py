@@ -332,13 +332,12 @@ class RunupWriter:
     min_runup are the extremes over every step (run.runup_extremes, kept by the step loop)."""
 
     def __init__(self, run: Run1D, n_times: int):
-        self.land_at_low_x = run.land_at_low_x
         self.x = np.full(n_times, np.nan)
         self.z = np.full(n_times, np.nan)
 
     def record(self, run: Run1D, k: int) -> None:
         s = run.state
-        self.x[k], self.z[k] = shoreline_1d(s[ig.X], s[ig.DEPTH], run.n, self.land_at_low_x,
+        self.x[k], self.z[k] = shoreline_1d(s[ig.X], s[ig.DEPTH], run.n, run.land_at_low_x,
                                             run.d_wet, run.bed_x, run.bed_z, run.slide_buf,
                                             run.slides.shape[0] > 0)
 

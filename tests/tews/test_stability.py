@@ -62,8 +62,9 @@ def test_dry_bed_dam_break_in_a_narrow_channel_stays_one_dimensional():
     "0.3-1.5 m/s by 1-2 s (quintic 0.9, wendland 0.96 / 1.3, cubic 1.3, Johnson 1.18 / 1.3 at "
     "1 s; quintic 1.3 on the dry bed stays at 1e-5 m/s at 1 s but reaches 0.34 m/s at spacing "
     "0.01 m, 0.40 m/s by 2 s and 0.75 m/s over the wet bed): a particle-disorder instability "
-    "that needs a regularisation (particle shifting, XSPH) not yet in the solver. Bound: 5 % "
-    "of sqrt(g d0)"))
+    "that needs a regularisation not yet in the solver (particle shifting cuts it on a dry "
+    "bed, not over the wet one: branch shift-front-exp; XSPH made it worse: xsph-exp). "
+    "Bound: 5 % of sqrt(g d0)"))
 def test_channel_dam_break_stays_one_dimensional():
     """0.5 m onto a 1 cm wet bed down a 0.64 m channel: the depth-averaged flow is
     one-dimensional, so the speed across the channel must stay a small fraction of the wave

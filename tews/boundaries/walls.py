@@ -3,9 +3,10 @@
 Every real particle within reach of a side gets an image mirrored across it (and, near a corner,
 one more mirrored across both sides). In a basin narrower than two reaches a particle can be
 within reach of both sides of an axis, and is mirrored across each (until 2026-12-17 only
-across the lower one: in a 0.32 m channel the front particles of a dry-bed dam break missed
+across the lower one: the front particles of a dry-bed dam break in a 0.32 m channel missed
 the images across the upper wall of rows 0.14-0.18 m from it, an asymmetric push of 0.09
-m/s^2 at rest that drove particles into the walls, 851 reflections in 189 steps).
+m/s^2 at rest; in a 0.3 m channel that drove particles into the walls, 851 reflections in
+189 steps).
 Completeness: an image of second order (a mirror of a mirror) lies at least W from every real
 particle, W the distance between the two sides, so with kappa h <= W (the smoothing length's
 cap, tews.setup2d.basin_h_cap) the first-order images are all a pair can reach.

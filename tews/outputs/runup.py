@@ -61,9 +61,13 @@ def track_shoreline_1d(x, depth, n, land_at_low_x, d_wet, bed_x, bed_z, slide_bu
     if extremes.size == 0:
         return
     r = shoreline_1d(x, depth, n, land_at_low_x, d_wet, bed_x, bed_z, slide_buf, use_slides)[1]
-    if not r <= extremes[0]:  # also the NaN start; a NaN r (all dry) changes nothing
-        if r == r:
-            extremes[0] = r
-    if not r >= extremes[1]:
-        if r == r:
-            extremes[1] = r
+    extremes[0], extremes[1] = fold_extremes(extremes[0], extremes[1], r)
+
+
+@nb.njit(cache=True, inline="always")
+def fold_extremes(highest, lowest, r):
+    """(highest, lowest) with the run-up r taken in; a NaN r (no wet column) changes nothing,
+    a NaN extreme (none yet) takes r."""
+    if r != r:
+        return highest, lowest
+    return (r if not r <= highest else highest), (r if not r >= lowest else lowest)

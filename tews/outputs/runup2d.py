@@ -13,6 +13,7 @@ import numba as nb
 import numpy as np
 
 from tews.core.bed2d import bed_at
+from tews.outputs.runup import fold_extremes
 from tews.sources.landslide2d import slide_elevation_2d
 
 # A transect as the 2D run-up functions take it, one row of ``lines`` (tews.simulation2d
@@ -149,7 +150,4 @@ def track_runup_2d(x, y, depth, pid, n, lines, d_wet, ptr, candidates, slot, bed
         if best >= 0:
             r = column_runup_2d(x, y, depth, best, bed_kind, bed_x, bed_z, grid_x, grid_y,
                                 grid_z, slide_buf, slides_y)
-            if not r <= extremes[j, 0]:  # NaN start
-                extremes[j, 0] = r
-            if not r >= extremes[j, 1]:
-                extremes[j, 1] = r
+            extremes[j, 0], extremes[j, 1] = fold_extremes(extremes[j, 0], extremes[j, 1], r)

@@ -416,17 +416,28 @@ CASES.append(HardCase(
 # ------------------------------------------------------------------------- more 2D hard cases
 # The 1D set's dry bed, fast slide, run-up and long run, in 2D (a channel or basin with walls).
 
-def _ritter_2d() -> dict:
-    """1 m of water in a 0.3 m wide channel released onto a dry bed (spacing 0.04 m, 0.6 s)."""
-    return {"name": "ritter-2d", "dim": 2,
-            "domain": {"x": [0.0, 5.0], "y": [0.0, 0.3]}, "bed": {"kind": "flat", "z": 0.0},
-            "water": {"level": -1.0, "regions": [{"x": [0.0, 1.0], "y": [0.0, 0.3],
-                                                  "level": 1.0}]},
+def _channel_dam_break(name: str, width: float, depth: float, bed_level: float,
+                       column_length: float, length: float, spacing: float, kernel: str,
+                       h_factor: float, duration: float) -> dict:
+    """``depth`` of water over x in [0, column_length] released down a walled channel
+    ``width`` wide, open at x = ``length``, onto a dry bed (``bed_level`` below the flat bed
+    at 0) or a wet one (above). The flow is one-dimensional: any speed across the channel
+    is spurious (``_channel_extra``)."""
+    return {"name": name, "dim": 2,
+            "domain": {"x": [0.0, length], "y": [0.0, width]}, "bed": {"kind": "flat", "z": 0.0},
+            "water": {"level": bed_level, "regions": [{"x": [0.0, column_length],
+                                                       "y": [0.0, width], "level": depth}]},
             "walls": {"x_min": "wall", "x_max": "open", "y_min": "wall", "y_max": "wall"},
             "physics": {"viscosity": {"alpha": 0.5, "epsilon": 0.01}},
-            "numerics": {"spacing": 0.04, "kernel": "quintic", "h_factor": 1.3, "cfl": 0.25},
-            "duration": 0.6,
-            "outputs": {"gauges": [{"name": "G2", "x": 2.0, "y": 0.15}], "gauge_dt": 0.02}}
+            "numerics": {"spacing": spacing, "kernel": kernel, "h_factor": h_factor,
+                         "cfl": 0.25},
+            "duration": duration,
+            "outputs": {"gauges": [{"name": "G2", "x": 2.0, "y": width / 2}], "gauge_dt": 0.02}}
+
+
+def _ritter_2d() -> dict:
+    """1 m of water in a 0.3 m wide channel released onto a dry bed (spacing 0.04 m, 0.6 s)."""
+    return _channel_dam_break("ritter-2d", 0.3, 1.0, -1.0, 1.0, 5.0, 0.04, "quintic", 1.3, 0.6)
 
 
 def _slide_2d() -> dict:
@@ -477,17 +488,9 @@ def _runup_2d_extra(ds, run):
 
 def _dam_break_channel_2d() -> dict:
     """0.5 m of water released onto a 1 cm wet bed down a 0.64 m channel open at its end, the
-    dam break on the column's kernel (Johnson 1.18), spacing 0.03 m, 1 s. The flow is
-    one-dimensional: any speed across the channel is spurious."""
-    return {"name": "dam-break-channel-2d", "dim": 2,
-            "domain": {"x": [0.0, 4.0], "y": [0.0, 0.64]}, "bed": {"kind": "flat", "z": 0.0},
-            "water": {"level": 0.01, "regions": [{"x": [0.0, 0.8], "y": [0.0, 0.64],
-                                                  "level": 0.5}]},
-            "walls": {"x_min": "wall", "x_max": "open", "y_min": "wall", "y_max": "wall"},
-            "physics": {"viscosity": {"alpha": 0.5, "epsilon": 0.01}},
-            "numerics": {"spacing": 0.03, "kernel": "johnson", "h_factor": 1.18, "cfl": 0.25},
-            "duration": 1.0,
-            "outputs": {"gauges": [{"name": "G2", "x": 2.0, "y": 0.32}], "gauge_dt": 0.02}}
+    dam break on the column's kernel (Johnson 1.18), spacing 0.03 m, 1 s."""
+    return _channel_dam_break("dam-break-channel-2d", 0.64, 0.5, 0.01, 0.8, 4.0, 0.03,
+                              "johnson", 1.18, 1.0)
 
 
 def _thacker_2d_long() -> dict:
