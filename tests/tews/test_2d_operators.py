@@ -342,6 +342,20 @@ def test_wall_images_exist_wherever_a_real_partner_reaches(seed, width):
     total = build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, src, code)
     made = {(int(src[k]), round(float(tx[k]), 12), round(float(ty[k]), 12))
             for k in range(n, total)}
+    # each image's code: the axes it is mirrored on, and the velocity component a wall negates
+    for k in range(n, total):
+        in_x = tx[k] != x[src[k]]
+        in_y = ty[k] != y[src[k]]
+        side_x = 0 if tx[k] < bounds[0] else 1
+        side_y = 2 if ty[k] < bounds[2] else 3
+        expect = (int(in_x) | 2 * int(in_y) | 4 * int(in_x and is_wall[side_x] == 1)
+                  | 8 * int(in_y and is_wall[side_y] == 1))
+        assert code[k] == expect, k
+    # arrays too short: nothing written past them, the same count returned (the caller grows)
+    short = n + (total - n) // 2
+    sx, sy = np.full(short, np.nan), np.full(short, np.nan)
+    ss, sc = np.empty(short, np.int64), np.empty(short, np.int64)
+    assert build_images(x, y, h, n, bounds, is_wall, kappa, sx, sy, ss, sc) == total
     both_sides = 0
     for i in range(n):
         xs = [x[i], 2 * bounds[0] - x[i], 2 * bounds[1] - x[i]]
