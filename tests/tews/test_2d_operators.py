@@ -132,8 +132,9 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
     and give m_i a_i + m_j a_j = 0 where no image acts."""
     import numba as nb
 
-    from tews.core.cells import G_INVC, cell_grid, cell_reach, counting_sort
-    from tews.core.momentum2d import pair_forces_2d
+    from tews.core.cells import (G_INVC, N_CHUNKS, cell_grid, cell_reach, chunk_bounds,
+                                 counting_sort)
+    from tews.core.momentum2d import _chunk_windows, pair_forces_2d
 
     rng = np.random.default_rng(seed)
     n = 400
@@ -154,7 +155,22 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
            dict(x=x, y=y, u=u, v=v, vol=vol, h=h, d=d, a=alpha).items()}
     ring, dil = np.empty(nx * ny, dtype=np.int64), np.empty(nx * ny, dtype=np.int64)
     hmax = np.empty(nx * ny)
-    cell_reach(srt["h"], n, start, nx, ny, 2.0, meta[G_INVC], hmax, ring, dil)
+    rows = cell_reach(srt["h"], n, start, nx, ny, 2.0, meta[G_INVC], hmax, ring, dil)
+    # each chunk's buffer window holds every slot it writes to: its own and its real
+    # partners' of higher slot
+    win_lo, win_hi, _ = _chunk_windows(np.ascontiguousarray(cell_of[order]), n, nx, ny, start,
+                                       rows)
+    sorted_code = code[order]
+    r = np.hypot(srt["x"][:, None] - srt["x"], srt["y"][:, None] - srt["y"])
+    partner = r < 2.0 * np.maximum(srt["h"][:, None], srt["h"])
+    for c in range(N_CHUNKS):
+        lo, hi = chunk_bounds(c, n)
+        assert win_lo[c] == lo
+        for k in range(lo, hi):
+            if sorted_code[k] == 0:
+                later = np.flatnonzero(partner[k] & (sorted_code == 0))
+                assert later.max(initial=k) < win_hi[c], (c, k)
+    assert np.all(win_hi <= n)
     one, zero = np.ones(n), np.zeros(n)
     # what the depth solve leaves per slot for the momentum equation (the pressure weights
     # are 1 / alpha themselves on a flat bed, integrator2d.bed_forces)
@@ -168,7 +184,7 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
                            srt["vol"], srt["h"], srt["d"], *inv, inv[2], one, zero, zero, one,
                            np.ascontiguousarray(code[order]), order.copy(),
                            np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
-                           hmax, dil, ax, ay, rate)
+                           hmax, dil, rows, ax, ay, rate)
             results.append((ax, ay, rate))
     finally:
         nb.set_num_threads(before)
@@ -187,7 +203,7 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
                    srt["vol"], srt["h"], srt["d"], *inv, inv[2], one, zero, zero, one,
                    np.zeros(n, dtype=np.int64), order.copy(),
                    np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
-                   hmax, dil, ax, ay, rate)
+                   hmax, dil, rows, ax, ay, rate)
     assert abs(np.sum(vol * ax)) <= 1e-13 * np.sum(vol * np.abs(ax))
     assert abs(np.sum(vol * ay)) <= 1e-13 * np.sum(vol * np.abs(ay))
 

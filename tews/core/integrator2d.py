@@ -249,14 +249,15 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
     cell_hmax = np.empty(nx * ny)
     ring = np.empty(nx * ny, dtype=np.int64)
     dil = np.empty(nx * ny, dtype=np.int64)
-    cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, meta[G_INVC], cell_hmax, ring, dil)
+    rows = cell_reach(ext_f[EH], total, cell_start, nx, ny, kappa, meta[G_INVC], cell_hmax,
+                      ring, dil)
     weights = ext_f[EPW] if uses_pressure_weights(flags) else ext_f[EIA]
     pair_forces_2d(kind, config[C_G], config[C_VA], config[C_VE], flags[F_VISC] == 1,
                    flags[F_CORR] == 1, ext_f[EX], ext_f[EY], ext_f[EU], ext_f[EV], ext_f[EVOL],
                    ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], weights, ext_f[E00],
                    ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
-                   total, nx, ny, meta, cell_start, cell_hmax, dil, state[AX], state[AY],
-                   state[RATE])
+                   total, nx, ny, meta, cell_start, cell_hmax, dil, rows, state[AX],
+                   state[AY], state[RATE])
 
 
 @nb.njit(cache=True)

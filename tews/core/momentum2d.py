@@ -34,7 +34,8 @@ V_j (V_i f)).
 Parallel and deterministic: the sorted slots are cut into ``N_CHUNKS`` contiguous chunks (a
 fixed number, not the thread count), run in parallel with ``prange``; a chunk adds its pairs'
 contributions into its own buffer, in its fixed walk order, and the buffers are summed in chunk
-order. Results are therefore bitwise the same on any number of threads. Partners are found by
+order. A chunk's buffer covers only the slots it can write to: its own and its real partners',
+which lie in the cell rows within reach above its last particle (``_chunk_windows``). Results are therefore bitwise the same on any number of threads. Partners are found by
 the cell walk of tews.core.cells (r < kappa max(h_i, h_j)). ``rate`` gets (Dd/Dt)_i =
 (1 / alpha_i) sum_j V_j (v_i - v_j) . grad_i W_ij(h_i), the continuity equation, used only as the
 first guess of the next depth solve.
@@ -51,7 +52,7 @@ from tews.core.cells import (G_C, G_INVC, G_XMIN, G_YMIN, N_CHUNKS, PARALLEL_LOO
 from tews.core.kernels import kernel, kernel_dr
 
 # The pair loop runs over the fixed chunks of tews.core.cells (N_CHUNKS), each adding into its
-# own 3 x total buffer (24 B per point per chunk).
+# own window of three flat buffers, over the slots it can write to (``_chunk_windows``).
 
 # Bonet-Lok guard: where the smaller eigenvalue of the correction matrix's inverse is below this
 # (the support is about half empty, at a front or free edge) L is the identity.
@@ -106,13 +107,13 @@ def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, h_i, h_j
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath={"reassoc", "contract"})
 def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_correction, ex, ey,
                    eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, epw, e00, e01, e10, e11,
-                   ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated, ax,
-                   ay, rate):
+                   ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated,
+                   reach_rows, ax, ay, rate):
     """ax[i], ay[i] += pressure and viscous accelerations of each real i; rate[i] = Dd/Dt.
 
     ``use_correction`` (a run constant): read the Bonet-Lok matrices e00..e11, else L = I (the
-    matrices are not even loaded). ``cell_hmax`` and ``dilated`` come from
-    tews.core.cells.cell_reach, ``meta`` from cell_grid.
+    matrices are not even loaded). ``cell_hmax``, ``dilated`` and ``reach_rows`` (the largest
+    ring, K) come from tews.core.cells.cell_reach, ``meta`` from cell_grid.
 
     The walk around i: the cells i reaches itself, as one run of the sorted order per row,
     then, out to the dilated ring, only the single cells whose largest h reaches i
@@ -137,10 +138,18 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
         _image_counts(ecode, cell_start, images, 0, ncell)
     for c in range(ncell):
         images[c + 1] += images[c]
-    buf = np.empty((N_CHUNKS, 3, total))
+    win_lo, win_hi, first = _chunk_windows(ecell, total, nx, ny, cell_start, reach_rows)
+    # the chunks' windows end to end, one flat array per sum (contiguous: a 2D slice of one
+    # buffer made the writes strided)
+    acc_x = np.empty(first[N_CHUNKS])
+    acc_y = np.empty(first[N_CHUNKS])
+    acc_r = np.empty(first[N_CHUNKS])
     for c in nb.prange(N_CHUNKS):
-        acc = buf[c]
-        acc[:, :] = 0.0  # by its own thread: zeroing the buffers is not serial work
+        # by its own thread: zeroing the buffers is not serial work
+        acc_x[first[c]:first[c + 1]] = 0.0
+        acc_y[first[c]:first[c + 1]] = 0.0
+        acc_r[first[c]:first[c + 1]] = 0.0
+        shift = first[c] - win_lo[c]  # slot s of this chunk's window is at s + shift
         # the partner list of the particle in hand (slots), filled without unpredictable
         # branches, then evaluated in a second loop; fewer candidates than points
         part = np.empty(total, dtype=np.int64)
@@ -176,6 +185,8 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             ib = min(cx + ki, nx - 1) + 1
             for gy in range(max(cy - kk, 0), min(cy + kk, ny - 1) + 1):
                 row = gy * nx
+                if gy < cy and images[row + gx1] == images[row + gx0]:
+                    continue  # a row wholly before i's cell, without images: no partner i owns
                 inner = abs(gy - cy) <= ki
                 gx = gx0
                 while gx < gx1:
@@ -186,6 +197,9 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                     else:
                         c0 = row + gx
                         c1 = c0 + 1
+                        if c1 <= ci and images[c1] == images[c0]:
+                            gx += 1
+                            continue  # before i's cell, no images: skipped before the reach test
                         reach_c = kappa * cell_hmax[c0]
                         d2 = cell_distance2(xi, yi, gx, gy, x0, y0, c_side)
                         gx += 1
@@ -228,18 +242,47 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                 sy += fiy
                 sr += ri
                 if ecode[s] == 0:
-                    acc[0, s] += fjx
-                    acc[1, s] += fjy
-                    acc[2, s] += rj * einv_alpha[s]
-            acc[0, k] += sx
-            acc[1, k] += sy
-            acc[2, k] += sr * iai
+                    acc_x[s + shift] += fjx
+                    acc_y[s + shift] += fjy
+                    acc_r[s + shift] += rj * einv_alpha[s]
+            acc_x[k + shift] += sx
+            acc_y[k + shift] += sy
+            acc_r[k + shift] += sr * iai
     if total >= PARALLEL_LOOPS:
         for c in nb.prange(STEP_CHUNKS):
             lo, hi = chunk_span(c, total, STEP_CHUNKS)
-            _sum_buffers(buf, ecode, esrc, lo, hi, ax, ay, rate)
+            _sum_buffers(acc_x, acc_y, acc_r, win_lo, win_hi, first, ecode, esrc, lo, hi, ax,
+                         ay, rate)
     else:
-        _sum_buffers(buf, ecode, esrc, 0, total, ax, ay, rate)
+        _sum_buffers(acc_x, acc_y, acc_r, win_lo, win_hi, first, ecode, esrc, 0, total, ax,
+                     ay, rate)
+
+
+@nb.njit(cache=True)
+def _chunk_windows(ecell, total, nx, ny, cell_start, reach_rows):
+    """(win_lo, win_hi, first): chunk c's buffer holds slots win_lo[c] .. win_hi[c] - 1, at
+    entries first[c] .. first[c + 1] - 1 of the shared buffers.
+
+    A chunk writes only to its own slots and to real partners of higher slot (the owner rule),
+    which lie in cell rows at most ``reach_rows`` (K of cell_reach) above its last particle's:
+    its window ends where that row ends. A buffer per chunk over every slot (N_CHUNKS x 3 x
+    total, as until 2026-12-17) cost more to sum than the pairs' sum itself is worth: written
+    by the worker threads, read by the main one (the dam break on the column: about 40 us of a
+    1 ms step).
+    """
+    win_lo = np.empty(N_CHUNKS, dtype=np.int64)
+    win_hi = np.empty(N_CHUNKS, dtype=np.int64)
+    first = np.zeros(N_CHUNKS + 1, dtype=np.int64)
+    for c in range(N_CHUNKS):
+        lo, hi = chunk_bounds(c, total)
+        end = hi
+        if hi > lo:
+            row = ecell[hi - 1] // nx + reach_rows + 1
+            end = total if row >= ny else max(cell_start[row * nx], hi)
+        win_lo[c] = lo
+        win_hi[c] = end
+        first[c + 1] = first[c] + end - lo
+    return win_lo, win_hi, first
 
 
 @nb.njit(cache=True, inline="always")
@@ -253,9 +296,11 @@ def _image_counts(ecode, cell_start, images, lo, hi):
 
 
 @nb.njit(cache=True, inline="always")
-def _sum_buffers(buf, ecode, esrc, lo, hi, ax, ay, rate):
-    """The chunks' buffers summed in chunk order into the real particles at slots lo .. hi - 1
-    (the same sum on any thread count)."""
+def _sum_buffers(acc_x, acc_y, acc_r, win_lo, win_hi, first, ecode, esrc, lo, hi, ax, ay,
+                 rate):
+    """The chunks' buffers (``_chunk_windows``) summed in chunk order into the real particles
+    at slots lo .. hi - 1 (the same sum on any thread count), over the chunks whose window
+    holds the slot."""
     for k in range(lo, hi):
         if ecode[k] != 0:
             continue
@@ -264,9 +309,11 @@ def _sum_buffers(buf, ecode, esrc, lo, hi, ax, ay, rate):
         fy = 0.0
         fr = 0.0
         for c in range(N_CHUNKS):
-            fx += buf[c, 0, k]
-            fy += buf[c, 1, k]
-            fr += buf[c, 2, k]
+            if win_lo[c] <= k < win_hi[c]:
+                q = first[c] + k - win_lo[c]
+                fx += acc_x[q]
+                fy += acc_y[q]
+                fr += acc_r[q]
         ax[i] += fx
         ay[i] += fy
         rate[i] = fr
