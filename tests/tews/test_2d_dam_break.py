@@ -104,16 +104,22 @@ def test_resolved_bore_at_the_papers_particle_count():
 
 @nightly
 def test_equal_volumes_at_half_the_spacing():
-    """The default layout at spacing 0.005 m (10681 particles, ~20 s here): RMS 19.4 % of the
-    measured peak (19.3 % at 0.01 m), peak 34.1 N at 0.44 s (data 33.1 N at 0.396 s: the
-    smeared bore's peak, tews.cases.dam_break_structure; not bounded here, the layout does not
-    converge to the resolved bore). h_factor 1.18; at 1.3: 20.2 %, 32.5 N at 0.44 s."""
-    from tews.validation.cases2d import _simulate
+    """The default layout at spacing 0.005 m (10,681 particles, ~15 s here; `tews validate
+    dam-break-structure-fine`): every bound of issue 3 on the force holds. Measured 2026-12-17
+    (session 9): RMS 19.5 % of the measured peak, peak 33.8 N (+2.1 %) at 0.43 s on the lab
+    clock (data 33.1 N at 0.396 s: 0.034 s late). At the paper's 0.01 m the peak is 0.074 s late
+    (the strict xfail of test_2d_cases.py); the peak time over spacing, 0.01 / 0.007 / 0.006 /
+    0.005 / 0.004 m: 0.47 / 0.46 / 0.41 / 0.43 / 0.43 s (tews.validation.cases2d,
+    FINE_DAM_BREAK_SPACING)."""
+    from tews.validation.cases2d import FINE_DAM_BREAK_SPACING, _simulate
 
-    ds, run, wall = _simulate(get_case("dam-break-structure", spacing=0.005))
+    ds, run, wall = _simulate(get_case("dam-break-structure", spacing=FINE_DAM_BREAK_SPACING))
     m = cases2d.dam_break_metrics(ds)
+    assert ds.attrs["n_particles"] > 10_000
     assert m["rms_over_peak"] <= 0.25, m
     assert abs(m["rise_time"] - m["stoker_arrival"]) <= 0.05, m
+    assert abs(m["peak_force"] - m["data_peak_force"]) <= 0.20 * m["data_peak_force"], m
+    assert abs(m["peak_time"] - m["data_peak_time"]) <= 0.05, m
 
 
 def _water_against_a_box(box, domain_y, spacing, region, viscosity, cfl, volumes, duration,

@@ -503,7 +503,23 @@ def check_conical_island(spacing: float = 0.05, case: str = "B") -> list[dict]:
 
 from tews.validation.enet_grilli import check_enet_grilli  # noqa: E402  (its own module)
 
-CHECKS = {"dam-break-structure": check_dam_break_structure, "thacker-2d": check_thacker_2d,
+# The dam break at half the paper's spacing (10,681 particles, about 15 s here). At the
+# paper's 0.01 m the peak is the bore's body arriving 0.07 s after the lab's impact peak; from
+# 0.006 m down the impact itself is the peak. Measured 2026-12-17 (session 9), equal volumes,
+# Johnson 1.18, peak time on the lab clock (data 0.396 s) / peak (data 33.1 N) / force RMS:
+# 0.01 m 0.47 s / 37.4 N / 18.9 %; 0.007 m 0.46 / 34.9 / 19.9; 0.006 m 0.41 / 35.2 / 19.6;
+# 0.005 m 0.43 / 33.8 / 19.5; 0.004 m 0.43 / 32.8 / 19.1 (`check_dam_break_structure(spacing=)`).
+FINE_DAM_BREAK_SPACING = 0.005
+
+
+def check_dam_break_structure_fine() -> list[dict]:
+    """The dam break's rows at FINE_DAM_BREAK_SPACING (comment above)."""
+    return check_dam_break_structure(spacing=FINE_DAM_BREAK_SPACING)
+
+
+CHECKS = {"dam-break-structure": check_dam_break_structure,
+          "dam-break-structure-fine": check_dam_break_structure_fine,
+          "thacker-2d": check_thacker_2d,
           "radial-dam-break": check_radial_dam_break, "conical-island": check_conical_island,
           "enet-grilli": check_enet_grilli}
 
