@@ -127,3 +127,18 @@ def test_dam_break_structure_bore_arrival(dam_break):
     m, ds = dam_break
     assert abs(m["rise_time"] - m["stoker_arrival"]) <= 0.05, m
     assert np.isfinite(m["velocity_rms"]) and np.isfinite(m["quasi_steady_force"]), m
+
+
+def test_dam_break_spacings_plot_draws_each_spacing(tmp_path):
+    """`tews validate dam-break-structure-fine --plots DIR` draws the force at the paper's
+    spacing and the fine one against the data; here at coarse spacings (0.04 m from a check's
+    own run, 0.02 m simulated by the plot), into a real PNG."""
+    from tews.validation.cases2d import (LAST_DAM_BREAK, check_dam_break_structure,
+                                         plot_dam_break_spacings)
+
+    rows = check_dam_break_structure(spacing=0.04)
+    assert 0.04 in LAST_DAM_BREAK and rows[0]["n_particles"] == LAST_DAM_BREAK[0.04].attrs[
+        "n_particles"]
+    path = plot_dam_break_spacings(tmp_path, spacings=(0.04, 0.02))
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000

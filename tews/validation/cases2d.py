@@ -181,6 +181,9 @@ def dam_break_metrics(ds, shift: float = FORCE_SHIFT) -> dict:
     return out
 
 
+LAST_DAM_BREAK: dict = {}  # spacing -> the last checked run's dataset (default numerics)
+
+
 def check_dam_break_structure(spacing: float = 0.01, **numerics) -> list[dict]:
     """The rows of the dam break on the column (module docstring); ``numerics`` go to the case
     (``volumes="variable"``: the bed resolved like the column of water, tews.cases.
@@ -189,6 +192,8 @@ def check_dam_break_structure(spacing: float = 0.01, **numerics) -> list[dict]:
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=spacing, duration=2.0,
                                        **numerics))
+    if not numerics:
+        LAST_DAM_BREAK[spacing] = ds  # for `tews validate --plots` (plot_dam_break_spacings)
     m = dam_break_metrics(ds)
     c = "dam-break-structure"
     shift = f"lab time = model time + {FORCE_SHIFT:g} s"
@@ -533,6 +538,51 @@ def checks(cases=None) -> list[dict]:
 
 
 # ------------------------------------------------------------------------- plots
+def plot_dam_break_spacings(out_dir, spacings=(0.01, FINE_DAM_BREAK_SPACING),
+                            datasets=None) -> str:
+    """``dam_break_structure_force_spacing.png`` in out_dir: the force on the column at each
+    spacing (model time + FORCE_SHIFT) against both digitisations of the Yeh & Petroff data,
+    each trace labelled with its peak and its time; the runs come from ``datasets`` (spacing
+    -> dataset) where given, else from the last checks (LAST_DAM_BREAK), else are simulated.
+    Returns the path written."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tews.cases import get_case
+    from tews.validation.references import yeh_petroff_force
+
+    datasets = dict(datasets or {})
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for src, style in (("pysph", "k."), ("anuga", "c+")):
+        td, fd = yeh_petroff_force(src)
+        ax.plot(td, fd, style, ms=3, label=f"Yeh & Petroff (digitised, {src})")
+    for k, sp in enumerate(spacings):
+        ds = datasets.get(sp) or LAST_DAM_BREAK.get(sp)
+        if ds is None:
+            ds, _, _ = _simulate(get_case("dam-break-structure", spacing=sp, duration=2.0))
+        m = dam_break_metrics(ds)
+        ax.plot(ds["time"].values + FORCE_SHIFT, ds["force_x"].values[0], f"C{3 + k}-", lw=1.1,
+                label=f"tews {sp:g} m ({ds.attrs['n_particles']} particles): peak "
+                      f"{m['peak_force']:.1f} N at {m['peak_time']:.2f} s")
+    ax.set_xlim(0.0, 2.0)
+    ax.set_xlabel(f"time on the lab clock (s): model time + {FORCE_SHIFT:g} s")
+    ax.set_ylabel("force on the column F_x (N)")
+    ax.set_title("dam break on a tall column: the force at two spacings", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "dam_break_structure_force_spacing.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return str(path)
+
+
 def plot_dam_break_structure(out_dir, spacing: float = 0.01, ds=None) -> list:
     """The paper's Figures 6 and 5 for the dam break on the column, as PNG files in out_dir:
 
@@ -558,6 +608,8 @@ def plot_dam_break_structure(out_dir, spacing: float = 0.01, ds=None) -> list:
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if ds is None:
+        ds = LAST_DAM_BREAK.get(spacing)
     if ds is None:
         ds, _, _ = _simulate(get_case("dam-break-structure", spacing=spacing, duration=2.0))
     m = dam_break_metrics(ds)

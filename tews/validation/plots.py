@@ -112,6 +112,12 @@ def draw(checks, out_dir: Path) -> list[Path]:
 
             written += [Path(p) for p in plot_dam_break_structure(out_dir)]
             continue
+        if chk.case == "dam-break-structure-fine":
+            # the force at the paper's spacing and at the fine one (runs of the checks if made)
+            from tews.validation.cases2d import plot_dam_break_spacings
+
+            written.append(Path(plot_dam_break_spacings(out_dir)))
+            continue
         if chk.case == "enet-grilli":
             from tews.validation import enet_grilli as eg
 
