@@ -64,10 +64,12 @@ SPECS = [
     CaseSpec("watts-c2", "particles", [60, 119, 238, 476], [119, 238], 238, 119, preset_quick=238),
 ]
 # 2D, full study only; the finest refinements are the validation resolutions (thacker-2d
-# 0.05 m, the dam break's 0.01 m, the paper's); settings and presets at the coarser base
+# 0.05 m, the dam break's 0.01 m, the paper's, and 0.005 m, where its peak comes at the
+# measured time: tews validate dam-break-structure-fine); settings and presets at the coarser
+# base
 SPECS_2D = [
     CaseSpec("thacker-2d", "spacing", [0.1, 0.07, 0.05], [], 0.07, 0.1),
-    CaseSpec("dam-break-structure", "spacing", [0.04, 0.02, 0.01], [], 0.02, 0.04),
+    CaseSpec("dam-break-structure", "spacing", [0.04, 0.02, 0.01, 0.005], [], 0.02, 0.04),
 ]
 
 KERNELS = ["quintic", "cubic", "wendland", "johnson"]
