@@ -244,6 +244,7 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
     g = run.config[ig.C_G]
     speed_scale = np.sqrt(g * run.state[ig.DEPTH, :run.n].max())
     steps = 0
+    speed = 0.0
     dt_probe = ig.cfl_step(run.state, run.n, g, run.config[ig.C_CFL])
     if run.config[ig.C_DT] > 0:
         dt_probe = run.config[ig.C_DT]
@@ -251,7 +252,8 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
         while steps < max_steps:
             advance(run, run.t + chunk * dt_probe)
             steps = run.steps
-            if np.abs(run.state[ig.U, :run.n]).max() < 1e-7 * speed_scale:
+            speed = float(np.abs(run.state[ig.U, :run.n]).max())
+            if speed < 1e-7 * speed_scale:
                 break
     finally:
         run.slides = slides
@@ -263,7 +265,10 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
     run.runup_extremes[:] = np.nan
     run.stats[ig.S_MIN_DEPTH] = np.inf
     _accelerations(run)
-    return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0}
+    # what the run starts from: settled to 1e-7 sqrt(g d_max), or stopped at the step cap with
+    # the speed it had then (the velocities are zeroed either way)
+    return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
+            "settle_converged": bool(speed < 1e-7 * speed_scale), "settle_final_speed": speed}
 
 
 def _update_slide_buf(run: Run1D) -> None:
@@ -653,6 +658,8 @@ def _result(lp: _Loop, compile_seconds: float = 0.0):
         "energy_relative_change": float((e1 - e0) / max(abs(e0), 1e-300)),
         "settle_steps": settled["settle_steps"],
         "settle_time_s": float(settled["settle_time_s"]),
+        "settle_converged": int(settled.get("settle_converged", True)),
+        "settle_final_speed_m_s": float(settled.get("settle_final_speed", 0.0)),
         "newton_failures": int(stats[ig.S_NEWTON_FAIL]),
         "newton_mean_iterations": float(stats[ig.S_NEWTON_IT] / max(stats[ig.S_DEPTH_SOLVES], 1)),
         "depth_solves": int(stats[ig.S_DEPTH_SOLVES]),

@@ -44,6 +44,16 @@ def test_lake_over_steep_bed_stays_at_rest_after_a_converged_settle():
     d = _RESULTS.get("lake-at-rest-steep") or st.run_case(st.case("lake-at-rest-steep")).as_dict()
     assert d["surface_change_m"] < 1e-5
     assert d["settle_steps"] < 20000  # the settle converged (it stops early when at rest)
+    assert d["settle_converged"] == 1 and d["settle_final_speed_m_s"] < 1e-7 * np.sqrt(9.81 * 1.0)
+
+
+def test_a_settle_stopped_at_its_cap_says_so():
+    """The default settle (3000 damped steps) stops short on the steep lake: the result says it
+    did not converge and with what speed it stopped (then zeroed), not just its step count."""
+    d = (_RESULTS.get("lake-at-rest-steep-default-settle")
+         or st.run_case(st.case("lake-at-rest-steep-default-settle")).as_dict())
+    assert d["settle_steps"] >= 3000
+    assert d["settle_converged"] == 0 and d["settle_final_speed_m_s"] > 1e-4
 
 
 def test_dry_bed_dam_break_in_a_narrow_channel_stays_one_dimensional():

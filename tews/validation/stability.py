@@ -190,7 +190,9 @@ def _lake_steep() -> dict:
 
 def _lake_extra(ds, run):
     eta = ds["eta"].values
-    return {"surface_change_m": float(np.nanmax(np.abs(eta - eta[:, :1])))}
+    return {"surface_change_m": float(np.nanmax(np.abs(eta - eta[:, :1]))),
+            "settle_converged": int(ds.attrs["settle_converged"]),
+            "settle_final_speed_m_s": float(ds.attrs["settle_final_speed_m_s"])}
 
 
 def _film() -> dict:
