@@ -35,10 +35,11 @@ Parallel and deterministic: the sorted slots are cut into ``N_CHUNKS`` contiguou
 fixed number, not the thread count), run in parallel with ``prange``; a chunk adds its pairs'
 contributions into its own buffer, in its fixed walk order, and the buffers are summed in chunk
 order. A chunk's buffer covers only the slots it can write to: its own and its real partners',
-which lie in the cell rows within reach above its last particle (``_chunk_windows``). Results are therefore bitwise the same on any number of threads. Partners are found by
-the cell walk of tews.core.cells (r < kappa max(h_i, h_j)). ``rate`` gets (Dd/Dt)_i =
-(1 / alpha_i) sum_j V_j (v_i - v_j) . grad_i W_ij(h_i), the continuity equation, used only as the
-first guess of the next depth solve.
+which lie in the cell rows within reach above its last particle (``_chunk_windows``). Results
+are therefore bitwise the same on any number of threads. Partners are found by the cell walk
+of tews.core.cells (r < kappa max(h_i, h_j)). ``rate`` gets
+(Dd/Dt)_i = (1 / alpha_i) sum_j V_j (v_i - v_j) . grad_i W_ij(h_i), the continuity equation,
+used only as the first guess of the next depth solve.
 """
 from __future__ import annotations
 
@@ -265,10 +266,10 @@ def _chunk_windows(ecell, total, nx, ny, cell_start, reach_rows):
 
     A chunk writes only to its own slots and to real partners of higher slot (the owner rule),
     which lie in cell rows at most ``reach_rows`` (K of cell_reach) above its last particle's:
-    its window ends where that row ends. A buffer per chunk over every slot (N_CHUNKS x 3 x
-    total, as until 2026-12-17) cost more to sum than the pairs' sum itself is worth: written
-    by the worker threads, read by the main one (the dam break on the column: about 40 us of a
-    1 ms step).
+    its window ends where that row ends. Until 2026-12-17 each chunk had a buffer over every
+    slot (N_CHUNKS x 3 x total doubles: 125 MB at 1M particles), all zeroed and summed every
+    step; on the dam break on the column the windows save little (a synthetic write-then-sum of
+    its shape: 29 -> 26 us), at large counts they save the memory traffic.
     """
     win_lo = np.empty(N_CHUNKS, dtype=np.int64)
     win_hi = np.empty(N_CHUNKS, dtype=np.int64)
