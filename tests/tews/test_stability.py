@@ -74,7 +74,11 @@ def test_dry_bed_dam_break_in_a_narrow_channel_stays_one_dimensional():
     "0.01 m, 0.40 m/s by 2 s and 0.75 m/s over the wet bed): a particle-disorder instability "
     "that needs a regularisation not yet in the solver (particle shifting cuts it on a dry "
     "bed, not over the wet one: branch shift-front-exp; XSPH made it worse: xsph-exp). "
-    "Bound: 5 % of sqrt(g d0)"))
+    "Where (session 9): on a dry bed the front comes apart into rows farther apart than the "
+    "kernel's reach, each a line whose y-chain goes unstable (h ~ d^-beta with beta 0.75 keeps "
+    "them attached and the flow symmetric, but makes alpha negative where neighbours thin out: "
+    "branch beta-exp); over this wet bed it is the 50x lighter bed particles clumping inside "
+    "the bore, their h being their own area. Bound: 5 % of sqrt(g d0)"))
 def test_channel_dam_break_stays_one_dimensional():
     """0.5 m onto a 1 cm wet bed down a 0.64 m channel: the depth-averaged flow is
     one-dimensional, so the speed across the channel must stay a small fraction of the wave
