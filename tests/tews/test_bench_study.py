@@ -69,3 +69,21 @@ def test_watts_c2_error_falls_with_spacing():
     with study.converged_cache():
         errors = [run_check("watts-c2", particles=n).rows[0].error for n in (60, 119, 238)]
     assert errors[0] > errors[1] > errors[2], errors
+
+
+def test_speed2d_says_how_its_threads_waited():
+    """`tews bench speed2d` labels its figures with the thread wait policy (spinning or
+    sleeping threads change a small run's wall by up to 1.5x); a child process that inherits
+    its parent's setting says which."""
+    from tews.bench.speed2d import markdown, wait_label
+
+    assert wait_label("spin", {"GOMP_SPINCOUNT": "100000"}) == "spin"
+    assert wait_label("user", {"GOMP_SPINCOUNT": "100000"}) == "user (GOMP_SPINCOUNT=100000)"
+    assert wait_label("user", {}) == "user"
+    d = {"wall_s": 1.0, "walls": [1.0], "n_particles": 10, "n_boundary_particles": 1,
+         "n_steps": 5, "newton_mean_iterations": 1.1}
+    t = {"n_particles": 10, "n_steps": 5, "rate_1": 1.0, "rate_2": 2.0, "speedup": 2.0,
+         "memory_bytes_per_particle": 100.0, "thread_wait": "user (GOMP_SPINCOUNT=100000)"}
+    text = markdown({"dam_break": d, "throughput": [t], "threads": [1, 2], "machine": "m",
+                     "compile": {"compile_s": 1.0, "import_s": 0.1}, "thread_wait": "spin"})
+    assert "spin for the dam break, user (GOMP_SPINCOUNT=100000) for the throughput runs" in text

@@ -63,7 +63,9 @@ s2._compile_once()
 count, steps, threads = int(sys.argv[1]), int(sys.argv[2]), [int(t) for t in sys.argv[3].split(',')]
 sc = load_scenario(throughput_scenario_2d(count, steps))
 before = rss('VmRSS')
-out = {'rss_before': before}
+import os, tews
+from tews.bench.speed2d import wait_label
+out = {'rss_before': before, 'thread_wait': wait_label(tews.thread_wait_policy(), os.environ)}
 for nt in threads:
     numba.set_num_threads(nt)
     walls = []
@@ -102,6 +104,7 @@ def throughput(counts=COUNTS, log=print) -> list[dict]:
             row[f"rate_{nt}"] = o["n"] * o["steps"] / wall
         row["speedup"] = row[f"rate_{threads[-1]}"] / row["rate_1"]
         row["memory_bytes_per_particle"] = (out["peak"] - out["rss_before"]) / row["n_particles"]
+        row["thread_wait"] = out.get("thread_wait", "")
         rows.append(row)
         log(f"  2D throughput {row['n_particles']} particles: "
             + ", ".join(f"{row[f'rate_{nt}']:.3g}/s on {nt}" for nt in threads)
@@ -166,13 +169,31 @@ def measure_speed_2d(quick: bool = False, log=None) -> dict:
 
     res["machine"] = machine()
     res["threads"] = _threads_available()
+    # spinning or sleeping threads change the small runs' wall by up to 1.5x (tews/__init__.py):
+    # chosen at import from the load average, so say which each figure ran with
+    import tews
+
+    res["thread_wait"] = wait_label(tews.thread_wait_policy(), os.environ)
     return res
+
+
+def wait_label(policy: str, env) -> str:
+    """tews.thread_wait_policy(), with what a 'user' setting is (a child process inherits the
+    GOMP_SPINCOUNT or OMP_WAIT_POLICY its parent's import set)."""
+    if policy != "user":
+        return policy
+    given = [f"{k}={env[k]}" for k in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT") if k in env]
+    return "user (" + ", ".join(given) + ")" if given else "user"
 
 
 def markdown(res: dict) -> str:
     d = res["dam_break"]
     nt = res["threads"][-1]
-    lines = [f"Produced by `tews bench speed2d` on {res['machine']} (a shared machine: medians).",
+    waits = sorted({t.get("thread_wait", "") for t in res["throughput"]} - {""})
+    lines = [f"Produced by `tews bench speed2d` on {res['machine']} (a shared machine: medians). "
+             f"Threads between parallel regions (tews.thread_wait_policy()): "
+             f"{res.get('thread_wait', '?')} for the dam break, {', '.join(waits) or '?'} for "
+             f"the throughput runs.",
              "", "| figure | value | target (issue 3) |", "|---|---|---|",
              f"| dam-break-structure, spacing 0.01 m ({d['n_particles']} particles, "
              f"{d['n_boundary_particles']} boundary particles, {d['n_steps']} CFL steps, "
