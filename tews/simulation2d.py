@@ -2,7 +2,10 @@
 
 The same three nouns as the 1D run (tews.simulation): the initial particles of tews.setup2d,
 the jitted step loop tews.core.integrator2d.advance_2d, and this controller, which advances
-from one output time to the next and lets each writer record what the scenario asked for:
+from one output time to the next and lets each writer record what the scenario asked for.
+The output times do not set the steps (dense output, ``_loop_2d``): a time that falls inside a
+step is recorded from the states at the step's two ends, so asking for outputs, and how often,
+changes neither the run nor its number of steps. The writers:
 
 - gauges: ``eta``, ``depth``, ``u``, ``v`` (gauge, time) by Shepard interpolation
   (tews.outputs.sample2d); NaN where dry.
@@ -12,8 +15,9 @@ from one output time to the next and lets each writer record what the scenario a
   ``shoreline_x``/``shoreline_y``/``runup`` (transect, time), and ``max_runup``/``min_runup``
   (transect), the extremes over every step, not just the output times (the step loop tracks
   them: tews.outputs.runup2d.track_runup_2d).
-- maxima grid: ``max_eta``, ``max_depth``, ``max_speed`` (y, x), the maxima over the output
-  times (every ``output_dt``) of the interpolated fields; NaN where never wet.
+- maxima grid: ``max_eta``, ``max_depth``, ``max_speed`` (y, x), the maxima of the
+  interpolated fields over the states around each output time (every ``output_dt``: the two
+  ends of the step it falls in); NaN where never wet.
 - structures: ``force_x``/``force_y`` (structure, time), N. The value at time t_k is the mean
   force over the output interval (t_{k-1}, t_k], the impulse difference divided by the
   interval (the repulsive force varies from step to step as particles pass boundary
@@ -62,7 +66,7 @@ from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
 from tews.outputs import runup2d
-from tews.outputs.sample2d import sample_points_2d
+from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
 from tews.setup2d import layout_2d
@@ -297,15 +301,21 @@ def accelerations(run: Run2D) -> None:
         _fail(run, status, bad)
 
 
-def advance(run: Run2D, t_end: float) -> None:
-    """Step the run to t_end (raises SimulationError on an invalid state)."""
-    t, n, steps, status, bad, run.ext_f, run.ext_i = ig.advance_2d(
+def advance(run: Run2D, t_end: float, mode: int = ig.LAND, dt_next: float = 0.0) -> float:
+    """Step the run to t_end (raises SimulationError on an invalid state). ``mode``: what the
+    step that would pass t_end does (tews.core.integrator2d.advance_2d): LAND shortens it to
+    end there, SHORT stops before it, PASS takes it and stops after it. ``dt_next``: the CFL
+    step of the state in hand if known (what the last call returned, the state untouched
+    since), else 0. Returns the CFL step of the state reached."""
+    t, n, steps, status, bad, run.ext_f, run.ext_i, dt_next = ig.advance_2d(
         run.state, run.ids, run.n, *_args(run), run.t, t_end, run.ext_f, run.ext_i, run.stats,
-        run.force, run.impulse, run.runup_lines, run.d_wet, run.runup_slot, run.runup_extremes)
+        run.force, run.impulse, run.runup_lines, run.d_wet, run.runup_slot, run.runup_extremes,
+        mode, dt_next)
     run.t, run.n = t, n
     run.steps += steps
     if status != 0:
         _fail(run, status, bad)
+    return dt_next
 
 
 # settled: largest speed below SETTLED_SPEED sqrt(g d_max) (and with FIRE the largest
@@ -517,35 +527,23 @@ def sample(run: Run2D, x, y) -> np.ndarray:
     """rows (eta, depth, u, v, area) of the current state at points (NaN where dry); eta is
     the Shepard average of the columns' zb_j + d_j (zb_j from ``column_bed``).
 
-    The particles' wall images (tews.boundaries.walls.build_images, the same the dynamics
-    uses) take part, so a point on or near a side has its full kernel support: without them
+    The particles' wall images (those of tews.boundaries.walls.build_images, the same the
+    dynamics uses) take part, as mirrors of the points (tews.outputs.sample2d.
+    sample_walled_2d), so a point on or near a side has its full kernel support: without them
     the Shepard area at a wall is about 1/2 and a gauge on a wall (or on a symmetry plane)
-    reads dry.
+    reads dry. Mirroring the points instead of building the images made a one-gauge sample of
+    the dam break on the column 136 -> 38 us (equal to 1e-15).
     """
-    from tews.boundaries.walls import build_images, image_signs_array
-
     x = np.ascontiguousarray(x, dtype=np.float64).ravel()
     y = np.ascontiguousarray(y, dtype=np.float64).ravel()
     s, n = run.state, run.n
-    kappa = 3.0 if run.kernel_id == 0 else 2.0
     is_wall = np.ones(4, dtype=np.int64)  # images on every side (open sides copy, see walls)
     for k, side in enumerate((ig.F_WALL_XLO, ig.F_WALL_XHI, ig.F_WALL_YLO, ig.F_WALL_YHI)):
         is_wall[k] = run.flags[side]
-    bounds = run.config[ig.C_XLO:ig.C_YHI + 1].copy()
-    cap, total = 0, 4 * n  # up to 8 images a particle in a narrow basin: grow when short
-    while total > cap:
-        cap = total
-        tx, ty = np.empty(cap), np.empty(cap)
-        src, code = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
-        total = build_images(s[ig.X], s[ig.Y], s[ig.H], n, bounds, is_wall, kappa, tx, ty,
-                             src, code)
-    src, code = src[:total], code[:total]
-    su, sv = image_signs_array(code)
-    zb = column_bed(run)
     out = np.empty((5, x.size))
-    sample_points_2d(run.kernel_id, x, y, tx[:total].copy(), ty[:total].copy(),
-                     s[ig.VOL, src], s[ig.DEPTH, src], s[ig.H, src], su * s[ig.U, src],
-                     sv * s[ig.V, src], zb[src], total, run.d_wet, out)
+    sample_walled_2d(run.kernel_id, x, y, s[ig.X], s[ig.Y], s[ig.VOL], s[ig.DEPTH], s[ig.H],
+                     s[ig.U], s[ig.V], column_bed(run), n,
+                     run.config[ig.C_XLO:ig.C_YHI + 1].copy(), is_wall, run.d_wet, out)
     return out
 
 
@@ -557,6 +555,20 @@ def energy(run: Run2D):
 
 
 # ------------------------------------------------------------------------- output writers
+# Each writer: sample(run), the record of the state in hand; blend(a, b, w), the record at
+# t_a + w (t_b - t_a) from the records a, b of two states (dense output, _loop_2d); put(k, r),
+# r stored as output k.
+def lerp_outputs(a, b, w):
+    """(1 - w) a + w b where both are finite, else the value of the nearer of the two (a for
+    w < 1/2): a gauge that is dry on one side of the step reads what the nearer state says."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    both = np.isfinite(a) & np.isfinite(b)
+    with np.errstate(invalid="ignore"):
+        mixed = (1.0 - w) * a + w * b
+    return np.where(both, mixed, a if w < 0.5 else b)
+
+
 class GaugeWriter2D:
     def __init__(self, run: Run2D, n_times: int):
         gauges = run.scenario.outputs.gauges
@@ -565,8 +577,13 @@ class GaugeWriter2D:
         self.y = np.array([g.y for g in gauges], dtype=np.float64)
         self.data = np.full((4, len(gauges), n_times), np.nan)
 
-    def record(self, run: Run2D, k: int) -> None:
-        self.data[:, :, k] = sample(run, self.x, self.y)[:4]
+    def sample(self, run: Run2D) -> np.ndarray:
+        return sample(run, self.x, self.y)[:4]
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        self.data[:, :, k] = value
 
     def dataset(self) -> dict:
         dims = ("gauge", "time")
@@ -615,7 +632,9 @@ class TransectWriter:
         self.sy = np.full_like(self.sx, np.nan)
         self.z = np.full_like(self.sx, np.nan)
 
-    def record(self, run: Run2D, k: int) -> None:
+    def sample(self, run: Run2D) -> np.ndarray:
+        """rows (shoreline x, shoreline y, run-up) per transect at the current state."""
+        out = np.full((3, len(self.lines)), np.nan)
         s, n = run.state, run.n
         x, y, d = s[ig.X, :n], s[ig.Y, :n], s[ig.DEPTH, :n]
         column = np.empty(len(self.lines), dtype=np.int64)
@@ -633,12 +652,14 @@ class TransectWriter:
             x0, y0, ex, ey = run.runup_lines[j, :4]
             along = (x[i] - x0) * ex + (y[i] - y0) * ey
             beyond = (f > along) & (zb_line >= r)
-            if beyond.any():
-                q = int(np.argmax(beyond))
-                self.sx[j, k], self.sy[j, k] = px[q], py[q]
-            else:
-                self.sx[j, k], self.sy[j, k] = px[-1], py[-1]
-            self.z[j, k] = r
+            q = int(np.argmax(beyond)) if beyond.any() else -1
+            out[:, j] = px[q], py[q], r
+        return out
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        self.sx[:, k], self.sy[:, k], self.z[:, k] = value
 
     def dataset(self, extremes: np.ndarray) -> dict:
         """``extremes``: the run's runup_extremes, every step's end (so every output but the
@@ -670,12 +691,17 @@ class MaximaWriter:
         self.qx, self.qy = X.ravel(), Y.ravel()
         self.max = np.full((3, ny * nx), -np.inf)
 
-    def record(self, run: Run2D, k: int) -> None:
+    def sample(self, run: Run2D) -> np.ndarray:
         out = sample(run, self.qx, self.qy)
-        speed = np.hypot(out[2], out[3])
-        for row, val in enumerate((out[0], out[1], speed)):
-            ok = np.isfinite(val)
-            self.max[row, ok] = np.maximum(self.max[row, ok], val[ok])
+        return np.stack((out[0], out[1], np.hypot(out[2], out[3])))
+
+    # between two steps: the larger of the two states' fields (NaN where dry in both), not an
+    # interpolation (a maximum is the largest state seen)
+    blend = staticmethod(lambda a, b, w: np.fmax(a, b))
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        ok = np.isfinite(value)
+        self.max[ok] = np.maximum(self.max[ok], value[ok])
 
     def dataset(self) -> dict:
         m = np.where(np.isfinite(self.max), self.max, np.nan).reshape(3, self.gy.size, self.gx.size)
@@ -697,14 +723,29 @@ class ForceWriter:
         self.last_t = 0.0
         self.last_imp = np.zeros((ns, 2))
 
-    def record(self, run: Run2D, k: int) -> None:
+    def sample(self, run: Run2D) -> tuple:
+        """(t, impulse, force) of the current state."""
         ns = len(self.names)
-        if k == 0 or run.t <= self.last_t:
-            self.f[:, :, k] = run.force[:ns].T
+        return run.t, run.impulse[:ns].copy(), run.force[:ns].copy()
+
+    @staticmethod
+    def blend(a: tuple, b: tuple, w: float) -> tuple:
+        """The impulse at t_a + w (t_b - t_a), the step's trapezoid rule cut there: the
+        integral of the force interpolated linearly over the step (whose full trapezoid is
+        b's impulse: the interval means add up to the impulse exactly)."""
+        (ta, ia, fa), (tb, ib, fb) = a, b
+        tau = w * (tb - ta)
+        f = fa + w * (fb - fa)
+        return ta + tau, ia + 0.5 * tau * (fa + f), f
+
+    def put(self, k: int, value: tuple) -> None:
+        t, impulse, force = value
+        if k == 0 or t <= self.last_t:
+            self.f[:, :, k] = force.T
         else:
-            self.f[:, :, k] = ((run.impulse[:ns] - self.last_imp) / (run.t - self.last_t)).T
-        self.last_t = run.t
-        self.last_imp = run.impulse[:ns].copy()
+            self.f[:, :, k] = ((impulse - self.last_imp) / (t - self.last_t)).T
+        self.last_t = t
+        self.last_imp = impulse
 
     def dataset(self) -> dict:
         dims = ("structure", "time")
@@ -714,22 +755,30 @@ class ForceWriter:
         }
 
 
+SNAPSHOT_FIELDS = ("x", "y", "depth", "eta", "u", "v")
+
+
 class SnapshotWriter2D:
     def __init__(self, run: Run2D, times: list[float]):
         self.times = sorted(times)
         shape = (len(self.times), run.n0)
-        self.fields = {k: np.full(shape, np.nan) for k in ("x", "y", "depth", "eta", "u", "v")}
+        self.fields = {k: np.full(shape, np.nan) for k in SNAPSHOT_FIELDS}
 
-    def record(self, run: Run2D, k: int) -> None:
+    def sample(self, run: Run2D) -> np.ndarray:
+        """rows x, y, depth, eta, u, v by original particle index (NaN: left the domain)."""
         s, n = run.state, run.n
         pid = run.ids[0, :n]
-        f = self.fields
-        f["x"][k, pid] = s[ig.X, :n]
-        f["y"][k, pid] = s[ig.Y, :n]
-        f["depth"][k, pid] = s[ig.DEPTH, :n]
-        f["eta"][k, pid] = surface(run)
-        f["u"][k, pid] = s[ig.U, :n]
-        f["v"][k, pid] = s[ig.V, :n]
+        out = np.full((len(SNAPSHOT_FIELDS), run.n0), np.nan)
+        for row, val in enumerate((s[ig.X, :n], s[ig.Y, :n], s[ig.DEPTH, :n], surface(run),
+                                   s[ig.U, :n], s[ig.V, :n])):
+            out[row, pid] = val
+        return out
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        for row, name in enumerate(SNAPSHOT_FIELDS):
+            self.fields[name][k] = value[row]
 
     def dataset(self) -> dict:
         dims = ("snapshot_time", "particle")
@@ -976,9 +1025,52 @@ def _restore_good(run: Run2D, good: tuple) -> None:
         getattr(run, a)[...] = arr
 
 
+class _EnergyObserver:
+    """The energy series as an output writer (sample / blend / put, as the writers above)."""
+
+    def __init__(self, lp: _Loop2D):
+        self.lp = lp
+
+    @staticmethod
+    def sample(run: Run2D) -> float:
+        return float(sum(energy(run)[1:3]))
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: float) -> None:
+        self.lp.energy_series[k] = value
+
+
+def _next_step(run: Run2D, dt_next: float) -> float:
+    """The length of the step advance_2d takes next from the state in hand: the fixed dt, or
+    the CFL step (``dt_next`` as advance returned it, else computed by the function
+    advance_2d uses: the same number)."""
+    if run.config[ig.C_DT] > 0.0:
+        return float(run.config[ig.C_DT])
+    if dt_next > 0.0:
+        return dt_next
+    return float(ig.cfl_step_2d(run.state, run.n, run.config[ig.C_G], run.config[ig.C_CFL]))
+
+
+def _observe(run: Run2D, observers: dict) -> dict:
+    _update_slide_buf(run)
+    return {name: w.sample(run) for name, w in observers.items()}
+
+
 def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=None,
              checkpoint_every: float | None = None, checkpoint_dir=None) -> None:
     """Advance from stop lp.k to the end, recording outputs and taking checkpoints.
+
+    Dense output: the steps are those of a run without outputs, and a stop that falls inside
+    a step is recorded from the two states around it. The loop steps to the last state before
+    the stop (advance_2d's SHORT), records what the stops inside the next step need, takes
+    that step in full (PASS), records again, and each stop blends the two (each writer's
+    ``blend``: linear in time for gauges, transects, snapshots and energy, the trapezoid cut at
+    the stop for a structure's impulse, the larger of the two for the maxima). The outputs
+    therefore do not change the run: the final state is bitwise the same with gauges every
+    0.01 s or none, with checkpoints or without (tested), and asking for dense outputs costs
+    no steps (the dam break on the column: 1051 steps when every stop was landed on, 990 now).
+    Only the last stop, the run's duration, is landed on, so that the run ends there.
 
     On a SimulationError the state of the last stop reached (the last good state) is written
     as a checkpoint and its path put in the error before it is raised again.
@@ -986,33 +1078,87 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
     from tews import checkpoint as ck
 
     run, scenario = lp.run, lp.scenario
+    observers = {name: w for name, w in lp.writers.items() if w is not None and w in writers}
+    if writers:
+        observers["energy"] = _EnergyObserver(lp)
+    if snap_w is not None:
+        observers["snapshots"] = snap_w
+
+    def wanted(t_stop):
+        """The observers a stop records: the writers at an output time, the snapshots at a
+        snapshot time (name -> its index there)."""
+        want = {}
+        k = record_index.get(t_stop)
+        if writers and k is not None:
+            want.update({name: k for name in observers if name != "snapshots"})
+        ks = snap_index.get(t_stop)
+        if ks is not None:
+            want["snapshots"] = ks
+        return want
+
+    carried = [0.0]  # the CFL step of the state in hand, from call to call (advance_2d)
+
+    def stepping(t_end, mode):
+        """advance, its time added to the loop's (wall_time_s: the stepping alone, without
+        the records)."""
+        t0 = time.perf_counter()
+        try:
+            carried[0] = advance(run, t_end, mode, carried[0])
+        finally:
+            lp.loop_seconds += time.perf_counter() - t0
+
     next_ckpt = ck.next_time(run.t, checkpoint_every) if checkpoint_every else None
     good = _good_state(run)
+    t_final = float(lp.stops[-1])
+    eps_final = 1e-12 * max(1.0, abs(t_final))
+    bracket = None  # ((t_a, samples), (t_b, samples)): the step over the stops in hand
     while lp.k < lp.stops.size:
         t_stop = float(lp.stops[lp.k])
-        if t_stop > run.t:
-            t0 = time.perf_counter()
+        eps = 1e-12 * max(1.0, abs(t_stop))
+        want = wanted(t_stop)
+        if run.t < t_stop - eps:
             try:
-                advance(run, t_stop)
+                stepping(t_stop, ig.SHORT)
+                if run.t < t_stop - eps:
+                    t_a = run.t
+                    t_b = t_a + _next_step(run, carried[0])
+                    if t_b >= t_final - eps_final:
+                        # the step would reach the run's end: land on each stop left
+                        stepping(t_stop, ig.LAND)
+                        bracket = None
+                    else:
+                        need = {}
+                        for t_next in lp.stops[lp.k:]:
+                            if t_next > t_b + eps:
+                                break
+                            need.update(wanted(float(t_next)))
+                        picked = {name: observers[name] for name in need}
+                        before = _observe(run, picked)
+                        stepping(t_stop, ig.PASS)
+                        bracket = ((t_a, before), (run.t, _observe(run, picked)))
+                else:
+                    bracket = None
             except SimulationError as exc:
-                lp.loop_seconds += time.perf_counter() - t0
                 _restore_good(run, good)
                 path = save_checkpoint_2d(lp, checkpoint_dir, tag="failed")
                 raise SimulationError(exc.what, exc.time, exc.step, exc.particle, exc.position,
                                       checkpoint=str(path), last_good_time=run.t) from None
-            lp.loop_seconds += time.perf_counter() - t0
-        k = record_index.get(t_stop)
-        if writers and k is not None:
-            _update_slide_buf(run)
-            for w in writers:
-                w.record(run, k)
-            lp.energy_series[k] = sum(energy(run)[1:3])
-        ks = snap_index.get(t_stop)
-        if ks is not None:
-            snap_w.record(run, ks)
+        if want:
+            inside = bracket is not None and bracket[0][0] < t_stop <= bracket[1][0] + eps
+            if inside:
+                (t_a, a), (t_b, b) = bracket
+                w = min((t_stop - t_a) / (t_b - t_a), 1.0)
+                values = {name: observers[name].blend(a[name], b[name], w) for name in want}
+            else:  # the state is at the stop (t = 0, a landed stop)
+                values = _observe(run, {name: observers[name] for name in want})
+            for name, idx in want.items():
+                observers[name].put(idx, values[name])
         lp.k += 1
         good = _good_state(run)
-        if next_ckpt is not None and run.t >= next_ckpt - 1e-9 and lp.k < lp.stops.size:
+        # not while the step in hand still holds stops: a checkpoint keeps no bracket
+        free = lp.k >= lp.stops.size or float(lp.stops[lp.k]) > run.t + eps
+        if (next_ckpt is not None and run.t >= next_ckpt - 1e-9 and lp.k < lp.stops.size
+                and free):
             save_checkpoint_2d(lp, checkpoint_dir)
             next_ckpt = ck.next_time(run.t, checkpoint_every)
         if progress is not None:

@@ -67,29 +67,34 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
                           grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
                           slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, t, t_end,
                           ext_f, ext_i, stats, force, impulse, runup_lines, d_wet, runup_slot,
-                          runup_extremes):
+                          runup_extremes, mode=ig.LAND, dt_next=0.0):
     steps = 0
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))
     ns = force.shape[0]
     bounds = config[C_XLO:C_YHI + 1]
-    next_dt = ig.cfl_step_2d(state, n, g, config[C_CFL]) if config[C_DT] <= 0.0 else 0.0
+    next_dt = 0.0
+    if config[C_DT] <= 0.0:
+        next_dt = dt_next if dt_next > 0.0 else ig.cfl_step_2d(state, n, g, config[C_CFL])
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
         else:
             dt = next_dt
             if dt < 1e-12:
-                return t, n, steps, 4, -1, ext_f, ext_i
+                return t, n, steps, 4, -1, ext_f, ext_i, next_dt
         if t + dt > t_end - eps_t:
-            dt = t_end - t
+            if mode == ig.SHORT:
+                break
+            if mode == ig.LAND:
+                dt = t_end - t
         bad, outside = ig.drift_step(state, n, dt, bounds)
         if bad >= 0:
-            return t, n, steps, 1, bad, ext_f, ext_i
+            return t, n, steps, 1, bad, ext_f, ext_i, next_dt
         if outside:
             n, status, bad = ig._check_sides(state, ids, n, config, flags, stats)
             if status != 0:
-                return t, n, steps, status, bad, ext_f, ext_i
+                return t, n, steps, status, bad, ext_f, ext_i, next_dt
         t += dt
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
@@ -100,14 +105,14 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
                                              motion_t, motion_s, slide_buf, boxes, bp, t,
                                              ext_f, ext_i, stats, force)
         if status != 0:
-            return t, n, steps, status, bad, ext_f, ext_i
+            return t, n, steps, status, bad, ext_f, ext_i, next_dt
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         bad, top, next_dt = ig.close_step(state, n, dt, config, flags)
         if bad >= 0:
-            return t, n, steps, 1, bad, ext_f, ext_i
+            return t, n, steps, 1, bad, ext_f, ext_i, next_dt
         if top > stats[S_MAX_SPEED]:
             stats[S_MAX_SPEED] = top
         steps += 1
-    return t, n, steps, 0, -1, ext_f, ext_i
+    return t, n, steps, 0, -1, ext_f, ext_i, next_dt

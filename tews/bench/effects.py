@@ -166,7 +166,7 @@ def _run_thin_2d(sc) -> tuple[float, float, object]:
     run = S2.build_run_2d(sc)
     S2.accelerations(run)
     t1 = time.perf_counter()
-    t, n, steps, status, bad, run.ext_f, run.ext_i = advance_no_structures(
+    t, n, steps, status, bad, run.ext_f, run.ext_i, _ = advance_no_structures(
         run.state, run.ids, run.n, *S2._args(run), run.t, float(sc.duration), run.ext_f,
         run.ext_i, run.stats, run.force, run.impulse, run.runup_lines, run.d_wet,
         run.runup_slot, run.runup_extremes)

@@ -2,8 +2,10 @@
 
 The step is the 1D one (tews.core.integrator): kick dt/2, drift, depth solve and accelerations
 at the new positions, kick dt/2, implicit Manning friction. The whole loop up to the next output
-time is one jitted call. CFL steps: dt = C min_i min(h_i / (c_i + |v_i|), sqrt(h_i / |a_i|)),
-the second (Monaghan's force criterion) for the stiff push of structures' repulsive particles.
+time is one jitted call (``advance_2d``; its ``mode`` lets the controller record output times
+inside a step rather than shorten the step to land on them). CFL steps:
+dt = C min_i min(h_i / (c_i + |v_i|), sqrt(h_i / |a_i|)), the second (Monaghan's force
+criterion) for the stiff push of structures' repulsive particles.
 
 One evaluation of the accelerations (``accelerations``; steps 1-4 are ``sort_and_solve``, the
 pair forces ``pair_forces``, shared with the benchmark's thin copy in tews.bench._thin2d):
@@ -61,6 +63,8 @@ STATUS = {
     6: "a particle entered a structure (and its mirror across the nearest face is inside one too)",
 }
 GROW = 7  # internal: the extended arrays are too small
+# advance_2d's modes: what the step that would pass t_end does (its docstring)
+LAND, SHORT, PASS = 0, 1, 2
 
 (C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP,
  C_FIRE, C_FIRE_ALPHA, C_FIRE_POS) = range(16)
@@ -656,14 +660,23 @@ def close_step(state, n, dt, config, flags):
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
                motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse,
-               runup_lines, d_wet, runup_slot, runup_extremes):
-    """Step from t to t_end (the last step lands on t_end); state[AX/AY] must hold a(t).
+               runup_lines, d_wet, runup_slot, runup_extremes, mode=LAND, dt_next=0.0):
+    """Step from t toward t_end; state[AX/AY] must hold a(t).
+
+    ``mode`` says what the step that would pass t_end does (the output stops of
+    tews.simulation2d): LAND shortens it to end on t_end; SHORT returns before it (t <= t_end <
+    t + the next step), so that the caller can record the state before the output time; PASS
+    takes it in full and returns after it, past t_end. SHORT then PASS is the controller's
+    dense output: the step sequence is the one of a run without outputs.
 
     ``impulse[s] += integral of force[s] dt`` (trapezoid over the steps).
     ``runup_extremes[j]`` takes in the run-up along transect j (rows of ``runup_lines``,
     tews.outputs.runup2d) after every step (none when there are no transects; not at t: on a
     resumed run slide_buf is refilled by the first step's evaluation).
-    Returns (t, n, steps, status, particle, ext_f, ext_i).
+    ``dt_next`` > 0 is the CFL step of the state in hand, as the last call returned it (the
+    same number cfl_step_2d gives: the controller carries it from call to call rather than
+    have each call recompute it, 22 us on the dam break on the column); 0 computes it.
+    Returns (t, n, steps, status, particle, ext_f, ext_i, the CFL step of the state reached).
     """
     steps = 0
     g = config[C_G]
@@ -671,30 +684,39 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
     ns = force.shape[0]
     bounds = config[C_XLO:C_YHI + 1]
     # the CFL step of the state in hand; each step's closing loop (kick_step) gives the next
-    next_dt = cfl_step_2d(state, n, g, config[C_CFL]) if config[C_DT] <= 0.0 else 0.0
-    ptr, candidates = _runup_candidates(state, ids, n, g, runup_lines, t_end - t)
+    next_dt = 0.0
+    if config[C_DT] <= 0.0:
+        next_dt = dt_next if dt_next > 0.0 else cfl_step_2d(state, n, g, config[C_CFL])
+    # in PASS the last step ends up to one step past t_end: twice the first step's length
+    # covers it (CFL steps change by far less than that from one step to the next)
+    first_dt = config[C_DT] if config[C_DT] > 0.0 else next_dt
+    span = t_end - t + (2.0 * first_dt if mode == PASS else 0.0)
+    ptr, candidates = _runup_candidates(state, ids, n, g, runup_lines, span)
     while t < t_end - eps_t:
         if config[C_DT] > 0.0:
             dt = config[C_DT]
         else:
             dt = next_dt
             if dt < 1e-12:
-                return t, n, steps, 4, -1, ext_f, ext_i
+                return t, n, steps, 4, -1, ext_f, ext_i, next_dt
         if t + dt > t_end - eps_t:
-            dt = t_end - t
+            if mode == SHORT:
+                break
+            if mode == LAND:
+                dt = t_end - t
         bad, outside = drift_step(state, n, dt, bounds)
         if bad >= 0:
-            return t, n, steps, 1, bad, ext_f, ext_i
+            return t, n, steps, 1, bad, ext_f, ext_i, next_dt
         if outside:
             n, status, bad = _check_sides(state, ids, n, config, flags, stats)
             if status != 0:
-                return t, n, steps, status, bad, ext_f, ext_i
+                return t, n, steps, status, bad, ext_f, ext_i, next_dt
         if flags[F_STRUCT] == 1:
             reflected, bad = reflect_from_structures(boxes, state[X], state[Y], state[U],
                                                      state[V], n, bounds)
             stats[S_STRUCT_REFLECT] += reflected
             if bad >= 0:
-                return t, n, steps, 6, bad, ext_f, ext_i
+                return t, n, steps, 6, bad, ext_f, ext_i, next_dt
         t += dt
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
@@ -705,20 +727,20 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
                                              motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
                                              stats, force)
         if status != 0:
-            return t, n, steps, status, bad, ext_f, ext_i
+            return t, n, steps, status, bad, ext_f, ext_i, next_dt
         for s in range(ns):
             impulse[s, 0] += 0.5 * dt * force[s, 0]
             impulse[s, 1] += 0.5 * dt * force[s, 1]
         bad, top, next_dt = close_step(state, n, dt, config, flags)
         if bad >= 0:
-            return t, n, steps, 1, bad, ext_f, ext_i
+            return t, n, steps, 1, bad, ext_f, ext_i, next_dt
         if top > stats[S_MAX_SPEED]:
             stats[S_MAX_SPEED] = top
         track_runup_2d(state[X], state[Y], state[DEPTH], ids[0], n, runup_lines, d_wet, ptr,
                        candidates, runup_slot, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                        slide_buf, slides_y, runup_extremes)
         steps += 1
-    return t, n, steps, 0, -1, ext_f, ext_i
+    return t, n, steps, 0, -1, ext_f, ext_i, next_dt
 
 
 @nb.njit(cache=True)
