@@ -105,8 +105,8 @@ PRESETS = ("screening", "standard", "high")  # coarse to fine
 # 1D (stoker, ritter, thacker, synolakis, carrier-greenspan, watts-c2 with its gauge-series RMS)
 # run at that preset from the case's base resolution, as measured by `tews bench study`
 # (benchmarks/results/study.md, presets table); 2D (radial-dam-break 1.0-1.8 %, thacker-2d 1.8 %,
-# dam-break-structure force RMS 18.9 %, conical-island mean run-up 19.3 % at 0.05 m; the stable
-# kernels of tews.lattice, `tews validate`, 2026-12-17) at their validated resolutions (README,
+# dam-break-structure force RMS 20.0 %, conical-island mean run-up 20.3 % at 0.05 m; the stable
+# kernels of tews.lattice, `tews validate`, session 10) at their validated resolutions (README,
 # 2D table), for `standard` only: the 2D presets have not been studied. Copied by hand when the
 # solver changes.
 ERROR_BAND_PCT = {"screening": (0.2, 7.4), "standard": (0.08, 3.3), "high": (0.044, 1.7)}

@@ -93,8 +93,9 @@ def dam_break():
 
 
 def test_dam_break_structure_peak_force(dam_break):
-    """Within 20 % of the measured 33.1 N: 37.4 N (+13.0 %) at spacing 0.01 m with Johnson at
-    h_factor 1.18 (38.0 N before the corners' guard of tews.boundaries.structures; 39.9 /
+    """Within 20 % of the measured 33.1 N: 38.1 N (+15.1 %) at spacing 0.01 m with Johnson at
+    h_factor 1.18 (37.4 N before dense output, 38.0 N before the corners' guard of
+    tews.boundaries.structures; 39.9 /
     32.1 N at 0.02 / 0.0075 m before it). At 1.3, outside the kernel's stable
     window, it was 42.4 N (+28 %; 45.6 / 34.6 N): benchmarks/results/kernel_choice.md. With the
     bed resolved (volumes 'variable') the shallow-water impact is about 45 N
@@ -104,8 +105,8 @@ def test_dam_break_structure_peak_force(dam_break):
     assert abs(m["peak_force"] - m["data_peak_force"]) <= 0.20 * m["data_peak_force"], m
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.074 s (peak at 0.47 s on the lab clock, data "
-                   "0.396 s; 0.064 s before the corners' guard, 0.054 s at h_factor 1.3), bound 0.05 s: the equal-volume bed "
+@pytest.mark.xfail(strict=True, reason="measured 0.054 s (peak at 0.45 s on the lab clock, data "
+                   "0.396 s; 0.074 s before dense output, 0.064 s before the corners' guard), bound 0.05 s: the equal-volume bed "
                    "smears the bore (deep-water particles run ahead through its 5.5x coarser lattice) and delays the impact "
                    "peak; with the bed resolved the peak is at 0.40-0.42 s "
                    "(test_2d_dam_break.py::test_resolved_bore_peaks_at_the_measured_time), and at "

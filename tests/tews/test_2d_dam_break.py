@@ -105,12 +105,12 @@ def test_resolved_bore_at_the_papers_particle_count():
 @nightly
 def test_equal_volumes_at_half_the_spacing():
     """The default layout at spacing 0.005 m (10,681 particles, ~15 s here; `tews validate
-    dam-break-structure-fine`): every bound of issue 3 on the force holds. Measured 2026-12-17
-    (session 9): RMS 19.5 % of the measured peak, peak 33.8 N (+2.1 %) at 0.43 s on the lab
-    clock (data 33.1 N at 0.396 s: 0.034 s late). At the paper's 0.01 m the peak is 0.074 s late
-    (the strict xfail of test_2d_cases.py); the peak time over spacing, 0.01 / 0.007 / 0.006 /
-    0.005 / 0.004 m: 0.47 / 0.46 / 0.41 / 0.43 / 0.43 s (tews.validation.cases2d,
-    FINE_DAM_BREAK_SPACING)."""
+    dam-break-structure-fine`): every bound of issue 3 on the force holds. Measured in session
+    10 (dense output): RMS 19.8 % of the measured peak, peak 33.5 N (+1.1 %) at 0.43 s on the
+    lab clock (data 33.1 N at 0.396 s: 0.034 s late; session 9: 19.5 %, 33.8 N, 0.43 s). At the
+    paper's 0.01 m the peak is 0.054 s late (the strict xfail of test_2d_cases.py); the peak
+    time over spacing, 0.01 / 0.007 / 0.006 / 0.005 / 0.004 m: 0.45 / 0.45 / 0.42 / 0.43 /
+    0.42 s (tews.validation.cases2d, FINE_DAM_BREAK_SPACING)."""
     from tews.validation.cases2d import FINE_DAM_BREAK_SPACING, _simulate
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=FINE_DAM_BREAK_SPACING))

@@ -509,11 +509,12 @@ def check_conical_island(spacing: float = 0.05, case: str = "B") -> list[dict]:
 from tews.validation.enet_grilli import check_enet_grilli  # noqa: E402  (its own module)
 
 # The dam break at half the paper's spacing (10,681 particles, about 15 s here). At the
-# paper's 0.01 m the peak is the bore's body arriving 0.07 s after the lab's impact peak; from
-# 0.006 m down the impact itself is the peak. Measured 2026-12-17 (session 9), equal volumes,
-# Johnson 1.18, peak time on the lab clock (data 0.396 s) / peak (data 33.1 N) / force RMS:
-# 0.01 m 0.47 s / 37.4 N / 18.9 %; 0.007 m 0.46 / 34.9 / 19.9; 0.006 m 0.41 / 35.2 / 19.6;
-# 0.005 m 0.43 / 33.8 / 19.5; 0.004 m 0.43 / 32.8 / 19.1 (`check_dam_break_structure(spacing=)`).
+# paper's 0.01 m the peak comes 0.054 s after the lab's impact peak; from 0.006 m down it is
+# within 0.05 s. Measured in session 10 (dense output), equal volumes, Johnson 1.18, peak time
+# on the lab clock (data 0.396 s) / peak (data 33.1 N) / force RMS: 0.01 m 0.45 s / 38.1 N /
+# 20.0 %; 0.007 m 0.45 / 36.7 / 20.6; 0.006 m 0.42 / 38.6 / 18.8; 0.005 m 0.43 / 33.5 / 19.8;
+# 0.004 m 0.42 / 34.5 / 19.2 (`check_dam_break_structure(spacing=)`; session 9, before dense
+# output: 0.47 / 0.46 / 0.41 / 0.43 / 0.43 s, 37.4 / 34.9 / 35.2 / 33.8 / 32.8 N).
 FINE_DAM_BREAK_SPACING = 0.005
 
 
