@@ -34,7 +34,8 @@ Cost model (``quick_estimate``). The loop's wall time is
 - ``steps``: a fixed ``dt`` gives the exact count (``fixed_steps``). CFL steps come from a
   coarse twin of the scenario (``count_steps``): spacing times f, no outputs, no settling, run
   inside a strict time budget (``budget_s``, default TWIN_BUDGET_S); steps = the twin's natural
-  step rate x f x duration plus half a step per output stop. f is the smallest factor whose
+  step rate x f x duration plus half a step per output stop (1D: a 2D run records its output
+  times inside steps, ``stop_times``). f is the smallest factor whose
   twin is predicted to fit the budget, but the twin keeps at least TWIN_MIN_PARTICLES particles
   (coarser twins miscount: Thacker 1D at 25 particles +30 %, 2D twins below ~80 particles -30
   to -40 %); a twin that cannot finish in the budget is stopped and its step rate extrapolated
@@ -670,12 +671,15 @@ def features(sc: Scenario) -> dict:
 
 
 def stop_times(sc: Scenario):
-    """The times the run's loop stops at (the solver's rule: every output time when a writer
-    records series, snapshot times, the end): each stop cuts one step short."""
+    """The times at which the run's loop cuts a step short (the solver's rule). 1D: every
+    output time when a writer records series, snapshot times, the end. 2D: only the end, as
+    output times there are recorded inside steps (dense output, tews.simulation2d._loop_2d)."""
     import numpy as np
 
     from tews.simulation import _output_times
 
+    if sc.dim == 2:
+        return np.array([0.0, float(sc.duration)])
     out = sc.outputs
     series = (bool(out.gauges) or out.runup) if sc.dim == 1 else (
         bool(out.gauges) or bool(getattr(out, "transects", None))
