@@ -1069,7 +1069,7 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
     the stop for a structure's impulse, the larger of the two for the maxima). The outputs
     therefore do not change the run: the final state is bitwise the same with gauges every
     0.01 s or none, with checkpoints or without (tested), and asking for dense outputs costs
-    no steps (the dam break on the column: 1051 steps when every stop was landed on, 990 now).
+    no steps (the dam break on the column: 1051 steps when every stop was landed on, 994 now).
     Only the last stop, the run's duration, is landed on, so that the run ends there.
 
     On a SimulationError the state of the last stop reached (the last good state) is written
