@@ -19,6 +19,7 @@ import tracemalloc
 from dataclasses import asdict, dataclass, field
 
 LONG_RUN_S = 1.0
+LONG_RUN_S_2D = 30.0  # 2D checks under this are timed again without tracemalloc (measure)
 
 
 @dataclass
@@ -126,7 +127,14 @@ def measure(case: str, option: str, value, overrides: dict, repeats: int = 3) ->
         p.error = float("inf")
         return p
     p.wall_runs = [wall]
-    if wall < LONG_RUN_S and repeats > 1 and not _is_2d(case):
+    if _is_2d(case):
+        if wall < LONG_RUN_S_2D and repeats > 1:
+            # timed again outside tracemalloc, which slows the 2D controller's Python (measured
+            # session 10: thacker-2d at 0.1 m 0.61 s traced against 0.36 s plain, the dam break
+            # at 0.01 m 1.55 against 1.37 s); the traced wall is not kept, and the first 2D
+            # run in a process loads kernels its warm-up did not (a grid bed's)
+            p.wall_runs = [_run_check(case, overrides)[3] for _ in range(repeats)]
+    elif wall < LONG_RUN_S and repeats > 1:
         p.wall_runs += time_runs(case, overrides, repeats - 1)
     p.wall_s = statistics.median(p.wall_runs)
     p.note = p.note or f"check took {time.perf_counter() - t0:.2f} s in all"

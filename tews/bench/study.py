@@ -282,7 +282,7 @@ def markdown(result: dict) -> str:
         f"Produced by `{cmd}` in {result['seconds']:.0f} s on {result['machine']}; "
         f"compile/cache load {result['compile_s']:.2f} s (once per process, not in the wall "
         "times). Wall: the time-stepping loop once compiled, median of 3 runs for runs "
-        "under 1 s. Error: the headline measure of `tews validate` for the case. "
+        "under 1 s (2D: of 3 runs outside tracemalloc for checks under 30 s). Error: the headline measure of `tews validate` for the case. "
         "Peak memory: tracemalloc peak during the check.")
     lines = [header, ""]
     lines += ["**Refinement** (every other setting at the case's own; order p from successive "
