@@ -151,6 +151,24 @@ def _columns_at(scenario: Scenario, x, bed_x, bed_z):
     return np.maximum(level - zb, 0.0), u
 
 
+def domain_h_cap(scenario: Scenario) -> float:
+    """The largest smoothing length whose support fits in the domain: kappa h <= its length
+    (the 1D twin of tews.setup2d.basin_h_cap).
+
+    The images at the two ends (tews.core.neighbours.build_extended) are one reflection each;
+    with kappa h <= L, the distance between the ends, that set is complete, as every mirror of
+    a mirror lies at least L from every real particle. A thinning film's h grows as h0 d0 / d
+    toward the thin-film cap (h0 / min_depth_factor: 100 h0 by default), which in a short basin
+    can be longer than the basin: four columns of 5 cm spreading over a dry 0.1 m box
+    (tests/tews/test_stability.py::test_short_basin_caps_h_at_its_length) reach kappa h =
+    0.102 m uncapped.
+    Cases whose domain is long against h never reach it (the built-in cases: their validated
+    figures did not move).
+    """
+    x0, x1 = scenario.domain.x
+    return (x1 - x0) / SUPPORT[scenario.numerics.kernel]
+
+
 def layout_1d(scenario: Scenario) -> Particles1D:
     """Lay water columns on the grid over the wet part of the domain (see module docstring)."""
     num = scenario.numerics
@@ -196,6 +214,6 @@ def layout_1d(scenario: Scenario) -> Particles1D:
     h0 = num.h_factor * spacing
     h_const = h0 * d0
     floor = max(num.min_depth_factor, 1e-12)
-    h_max = h0 / floor
+    h_max = np.minimum(h0 / floor, domain_h_cap(scenario))
     return Particles1D(x=x.astype(np.float64), u=u0.astype(np.float64), volume=volume,
                        depth0=d0, h_const=h_const, h_max=h_max, spacing=spacing)

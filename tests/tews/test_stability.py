@@ -65,6 +65,41 @@ def test_dry_bed_dam_break_in_a_narrow_channel_stays_one_dimensional():
     assert d["largest_lateral_speed_m_s"] < 1e-6
 
 
+def test_short_basin_caps_h_at_its_length():
+    """A thin film in a 1D basin shorter than its support (tews.setup.domain_h_cap): four
+    columns of 5 cm spreading over a dry 0.1 m box. Uncapped its h reaches 0.0339 m, a support
+    of 0.1017 m, longer than the box, where the images at the ends (one reflection each) no
+    longer hold every partner; with the cap kappa h stays within the box, the run reaches the
+    cap (it binds) and keeps its mass, inside the walls."""
+    import tews.simulation as S
+    from tews.core import integrator as ig
+    from tews.scenario import load_scenario
+    from tews.setup import domain_h_cap
+
+    sc = load_scenario({
+        "name": "short-box", "dim": 1, "domain": {"x": [0.0, 0.1]},
+        "bed": {"kind": "flat", "z": 0.0},
+        "water": {"level": 0.0, "regions": [{"x": [0.0, 0.02], "level": 0.05}]},
+        "walls": {"x_min": "wall", "x_max": "wall"},
+        "numerics": {"spacing": 0.005, "kernel": "quintic", "h_factor": 1.0, "cfl": 0.25},
+        "duration": 0.5, "outputs": {"gauges": [{"name": "G", "x": 0.09}], "gauge_dt": 0.01}})
+    cap = domain_h_cap(sc)
+    assert cap == pytest.approx(0.1 / 3.0)
+    lp = S._prepare(sc)
+    run = lp.run
+    assert np.all(run.state[ig.HMAX, :run.n] <= cap)
+    largest, t = 0.0, 0.0
+    while t < 0.5 - 1e-9:
+        t = round(t + 0.01, 6)
+        S.advance(run, t)
+        n = run.n
+        largest = max(largest, float(run.state[ig.H, :n].max()))
+        assert np.all((run.state[ig.X, :n] >= 0.0) & (run.state[ig.X, :n] <= 0.1))
+    assert 0.98 * cap <= largest <= cap * (1 + 1e-12)
+    ds, _ = S.simulate(sc)
+    assert ds.attrs["mass_relative_error"] < 1e-12
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "measured 1.04 m/s across the channel at 1 s (2026-12-17; the largest speed along it is "
     "4.0 m/s): round-off asymmetry grows exponentially in the expanding 2D dam-break flow "
