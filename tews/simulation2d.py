@@ -111,6 +111,10 @@ class Run2D:
     steps: int = 0
     n0: int = 0
     extra: dict = field(default_factory=dict)
+    # column_bed of the state in hand while the controller records it (``_observe``): the
+    # gauges, surface and energy all need it, and over a grid bed it is the records' main cost
+    # (the conical island at 0.05 m: 8 ms of the 8 ms a gauge sample takes); None otherwise
+    zb_held: np.ndarray | None = None
 
     @property
     def kernel_id(self) -> int:
@@ -498,6 +502,8 @@ def column_bed(run: Run2D) -> np.ndarray:
     the marginal moments). Slides add their point rise; a flat bed is its level. Run-up
     (TransectWriter) stays on the point bed: it is where the water's edge is on the bed.
     """
+    if run.zb_held is not None:
+        return run.zb_held
     s, n = run.state, run.n
     mode = run.flags[ig.F_BED]
     if mode == ig.BED_GRID_SMOOTHED:
@@ -1053,8 +1059,14 @@ def _next_step(run: Run2D, dt_next: float) -> float:
 
 
 def _observe(run: Run2D, observers: dict) -> dict:
+    """Each observer's record of the state in hand, the bed under the columns computed once
+    for all of them (Run2D.zb_held)."""
     _update_slide_buf(run)
-    return {name: w.sample(run) for name, w in observers.items()}
+    run.zb_held = column_bed(run)
+    try:
+        return {name: w.sample(run) for name, w in observers.items()}
+    finally:
+        run.zb_held = None
 
 
 def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=None,
