@@ -306,10 +306,12 @@ def smoothed_grid_bed(levels, coef, x, y, h, n, ax, ay, dzdh, gravity):
             dzdh[i] = zh
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def grid_bed_at(levels, coef, x, y, h, out):
-    """out[:, i] = (zbar, d/dx, d/dy, d/dh) at (x[i], y[i], h[i]) (tests, Python callers)."""
-    for i in range(x.size):
+    """out[:, i] = (zbar, d/dx, d/dy, d/dh) at (x[i], y[i], h[i]) (tests, Python callers: the
+    records' bed under each column, tews.simulation2d.column_bed; in parallel, each point on
+    its own, so the same numbers on any thread count)."""
+    for i in nb.prange(x.size):
         z, zx, zy, zh = grid_bed_point(levels, coef, x[i], y[i], h[i])
         out[0, i] = z
         out[1, i] = zx
