@@ -394,6 +394,8 @@ def _output_times(scenario: Scenario) -> np.ndarray:
     times = np.arange(n + 1) * dt_out
     if times[-1] < scenario.duration - 1e-12:
         times = np.append(times, scenario.duration)
+    else:  # n dt_out can miss the duration by an ulp (100 x 0.00875 = 0.8750000000000001):
+        times[-1] = scenario.duration  # the run ends on its duration whatever the interval
     return times
 
 

@@ -1082,7 +1082,9 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
     therefore do not change the run: the final state is bitwise the same with gauges every
     0.01 s or none, with checkpoints or without (tested), and asking for dense outputs costs
     no steps (the dam break on the column: 1051 steps when every stop was landed on, 994 now).
-    Only the last stop, the run's duration, is landed on, so that the run ends there.
+    Only the last stop, the run's duration, is landed on, so that the run ends there: the step
+    that would reach it ends on it, as in a run without outputs, and any stop before it inside
+    that step is recorded from its two ends.
 
     On a SimulationError the state of the last stop reached (the last good state) is written
     as a checkpoint and its path put in the error before it is raised again.
@@ -1134,20 +1136,23 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
                 if run.t < t_stop - eps:
                     t_a = run.t
                     t_b = t_a + _next_step(run, carried[0])
-                    if t_b >= t_final - eps_final:
-                        # the step would reach the run's end: land on each stop left
-                        stepping(t_stop, ig.LAND)
-                        bracket = None
+                    # the step that would reach the run's end lands on it, as in a run without
+                    # outputs, and the stops before it are recorded inside it like any other
+                    last = t_b >= t_final - eps_final
+                    if last:
+                        t_b = t_final
+                    need = {}
+                    for t_next in lp.stops[lp.k:]:
+                        if t_next > t_b + eps:
+                            break
+                        need.update(wanted(float(t_next)))
+                    picked = {name: observers[name] for name in need}
+                    before = _observe(run, picked)
+                    if last:
+                        stepping(t_final, ig.LAND)
                     else:
-                        need = {}
-                        for t_next in lp.stops[lp.k:]:
-                            if t_next > t_b + eps:
-                                break
-                            need.update(wanted(float(t_next)))
-                        picked = {name: observers[name] for name in need}
-                        before = _observe(run, picked)
                         stepping(t_stop, ig.PASS)
-                        bracket = ((t_a, before), (run.t, _observe(run, picked)))
+                    bracket = ((t_a, before), (run.t, _observe(run, picked)))
                 else:
                     bracket = None
             except SimulationError as exc:
@@ -1157,11 +1162,13 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
                                       checkpoint=str(path), last_good_time=run.t) from None
         if want:
             inside = bracket is not None and bracket[0][0] < t_stop <= bracket[1][0] + eps
-            if inside:
+            if inside and abs(t_stop - bracket[1][0]) <= eps:  # the step ended on the stop
+                values = {name: bracket[1][1][name] for name in want}
+            elif inside:
                 (t_a, a), (t_b, b) = bracket
                 w = min((t_stop - t_a) / (t_b - t_a), 1.0)
                 values = {name: observers[name].blend(a[name], b[name], w) for name in want}
-            else:  # the state is at the stop (t = 0, a landed stop)
+            else:  # the state is at the stop (t = 0, a stop the run was already at)
                 values = _observe(run, {name: observers[name] for name in want})
             for name, idx in want.items():
                 observers[name].put(idx, values[name])

@@ -15,6 +15,12 @@ run a short time and keep the invariants, or stop with the solver's own Simulati
   diagonally (fixed by the corner's guard, tews.boundaries.structures) and creep at a face as
   a thin film (the reflection).
 
+And the outputs do not change the run (dense output, tews.simulation2d._loop_2d): the same
+scenario without outputs and with gauges, a transect and a snapshot at other times ends in the
+bitwise same state after the same steps (this property found that the step reaching the end
+was landed on the last output time before it, one step more than a run without outputs, and
+that 100 x 0.00875 s ended a run an ulp after its duration).
+
 Profiles as in test_stability_properties.py: ``fast`` (fixed seed, a handful of examples, in
 ``make test``) and ``nightly`` (TEWS_HYPOTHESIS_PROFILE=nightly).
 """
@@ -151,3 +157,44 @@ def test_random_2d_scenarios_keep_the_invariants_or_stop_cleanly(sc):
               else "run-up: extremes at an output")
     else:
         event("run-up: never wet at an output")
+
+
+@pytest.mark.filterwarnings("ignore:kernel .*square lattice:RuntimeWarning")  # random h_factors
+@PROFILED
+@given(sc=valid_scenarios_2d(), gauge_dt=st.sampled_from([0.013, 0.05, 0.1]),
+       snapshot=st.booleans())
+def test_outputs_do_not_change_the_run(sc, gauge_dt, snapshot):
+    """Dense output (tews.simulation2d._loop_2d): the same scenario without any output, and
+    with gauges, a transect (and, maybe, a snapshot at an odd time) at another interval, ends
+    in the bitwise same state after the same steps, or stops with the same error at the same
+    step."""
+    import copy
+
+    from tews.simulation2d import simulate_2d
+
+    bare = copy.deepcopy(sc)
+    bare["outputs"] = {}
+    dense = copy.deepcopy(sc)
+    dense["outputs"]["gauge_dt"] = gauge_dt
+    if snapshot:
+        dense["outputs"]["snapshots_at"] = [_r(0.37 * sc["duration"])]
+    try:
+        scenarios = [load_scenario(s) for s in (bare, dense)]
+    except ValueError:
+        assume(False)
+    ends = []
+    for scenario in scenarios:
+        try:
+            _, run = simulate_2d(scenario)
+        except SimulationError as exc:
+            ends.append(("stopped", exc.step, exc.what))
+            continue
+        except ValueError as exc:  # no water at all in the layout
+            assume("water" not in str(exc).lower())
+            raise
+        ends.append(("ran", run.steps, run.t, run.state[:, :run.n].copy(), run.ids[0, :run.n].copy()))
+    event(ends[0][0])
+    assert ends[0][:3] == ends[1][:3]
+    if ends[0][0] == "ran":
+        np.testing.assert_array_equal(ends[0][3], ends[1][3])
+        np.testing.assert_array_equal(ends[0][4], ends[1][4])
