@@ -1061,6 +1061,8 @@ def _next_step(run: Run2D, dt_next: float) -> float:
 def _observe(run: Run2D, observers: dict) -> dict:
     """Each observer's record of the state in hand, the bed under the columns computed once
     for all of them (Run2D.zb_held)."""
+    if not observers:  # a stop that records nothing (a checkpoint's, the end of a bare run)
+        return {}
     _update_slide_buf(run)
     run.zb_held = column_bed(run)
     try:
