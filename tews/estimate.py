@@ -34,8 +34,8 @@ Cost model (``quick_estimate``). The loop's wall time is
 - ``steps``: a fixed ``dt`` gives the exact count (``fixed_steps``). CFL steps come from a
   coarse twin of the scenario (``count_steps``): spacing times f, no outputs, no settling, run
   inside a strict time budget (``budget_s``, default TWIN_BUDGET_S); steps = the twin's natural
-  step rate x f x duration plus half a step per output stop (1D: a 2D run records its output
-  times inside steps, ``stop_times``). f is the smallest factor whose
+  step rate x f x duration plus, in 1D, half a step per output stop (a 2D run records its
+  output times inside steps: ``stop_times``). f is the smallest factor whose
   twin is predicted to fit the budget, but the twin keeps at least TWIN_MIN_PARTICLES particles
   (coarser twins miscount: Thacker 1D at 25 particles +30 %, 2D twins below ~80 particles -30
   to -40 %); a twin that cannot finish in the budget is stopped and its step rate extrapolated
