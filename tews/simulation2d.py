@@ -796,15 +796,26 @@ class SnapshotWriter2D:
                 for k, (u, ln) in meta.items()}
 
 
-def _compile_once() -> float:
-    """Compile (or load from the Numba cache) the 2D kernels with a tiny run."""
-    if _COMPILED["done"]:
-        return 0.0
-    t0 = time.perf_counter()
-    _run(load_scenario(warmup_scenario_2d()))
-    _COMPILED["done"] = True
-    _COMPILED["seconds"] = time.perf_counter() - t0
-    return _COMPILED["seconds"]
+def _compile_once(scenario: Scenario | None = None) -> float:
+    """Compile (or load from the Numba cache) the 2D kernels with a tiny run; for a scenario
+    over a grid bed, the grid bed's too, with a tiny run over one (its tables' kernels: 0.5 s
+    the first time in a process, which its first run's setup took before, outside
+    ``compile_time_s``). Returns the seconds this call spent."""
+    seconds = 0.0
+    if not _COMPILED["done"]:
+        t0 = time.perf_counter()
+        _run(load_scenario(warmup_scenario_2d()))
+        _COMPILED["done"] = True
+        _COMPILED["seconds"] = seconds = time.perf_counter() - t0
+    if scenario is not None and scenario.bed.kind == "grid" and not _COMPILED.get("grid"):
+        t0 = time.perf_counter()
+        warm = warmup_scenario_2d()
+        warm["bed"] = {"kind": "grid", "x": [0.0, 0.5, 1.0], "y": [0.0, 0.5],
+                       "z": [[-0.1, -0.05, 0.0], [-0.1, -0.05, 0.02]]}
+        _run(load_scenario(warm))
+        _COMPILED["grid"] = True
+        seconds += time.perf_counter() - t0
+    return seconds
 
 
 def warmup_scenario_2d() -> dict:
@@ -840,7 +851,7 @@ def simulate_2d(scenario: Scenario | dict | str, progress=None,
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     warn_lattice(scenario)
-    compile_s = _compile_once()
+    compile_s = _compile_once(scenario)
     return _run(scenario, progress, compile_seconds=compile_s,
                 checkpoint_every=checkpoint_every, checkpoint_dir=checkpoint_dir)
 
@@ -1262,6 +1273,6 @@ def resume_2d(checkpoint, progress=None, checkpoint_every: float | None = None,
     if scenario.content_hash() != meta["scenario_hash"]:
         raise ck.CheckpointError(f"{checkpoint}: the scenario does not match its hash")
     warn_lattice(scenario)
-    compile_s = _compile_once()
+    compile_s = _compile_once(scenario)
     return _run(scenario, progress, compile_seconds=compile_s, checkpoint_every=checkpoint_every,
                 checkpoint_dir=checkpoint_dir, resume_from=(str(checkpoint), arrays, meta))

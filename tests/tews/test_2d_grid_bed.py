@@ -204,3 +204,27 @@ def test_still_water_on_a_plane_grid_beach_with_its_shoreline_stays_at_rest():
     sc["domain"]["y"] = [0.0, 1.0]
     run = s2.build_run_2d(Scenario.model_validate(sc))
     settle_and_check_rest(run)
+
+
+def test_a_grid_bed_run_warms_the_grid_kernels_in_its_compile_time():
+    """The first run over a grid bed in a process warms the grid bed's kernels with a tiny run
+    counted in its ``compile_time_s`` (tews.simulation2d._compile_once); a run over another bed
+    does not pay for them. A fresh process, so that nothing before has warmed them."""
+    import json
+    import subprocess
+    import sys
+
+    code = (
+        "import json, warnings; warnings.simplefilter('ignore')\n"
+        "import tews.simulation2d as s2\n"
+        "from tews.cases import get_case\n"
+        "flat, _ = s2.simulate_2d(get_case('radial-dam-break', spacing=0.08))\n"
+        "after_flat = bool(s2._COMPILED.get('grid'))\n"
+        "grid, _ = s2.simulate_2d(get_case('thacker-2d', spacing=0.2))\n"
+        "print(json.dumps({'after_flat': after_flat, 'after_grid': bool(s2._COMPILED.get('grid')),"
+        " 'grid_compile': grid.attrs['compile_time_s']}))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got == {**got, "after_flat": False, "after_grid": True}
+    assert got["grid_compile"] > 0.0  # the grid warm-up, counted (the 2D kernels were warm)
