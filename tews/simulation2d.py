@@ -1058,17 +1058,6 @@ class _EnergyObserver:
         self.lp.energy_series[k] = value
 
 
-def _next_step(run: Run2D, dt_next: float) -> float:
-    """The length of the step advance_2d takes next from the state in hand: the fixed dt, or
-    the CFL step (``dt_next`` as advance returned it, else computed by the function
-    advance_2d uses: the same number)."""
-    if run.config[ig.C_DT] > 0.0:
-        return float(run.config[ig.C_DT])
-    if dt_next > 0.0:
-        return dt_next
-    return float(ig.cfl_step_2d(run.state, run.n, run.config[ig.C_G], run.config[ig.C_CFL]))
-
-
 def _observe(run: Run2D, observers: dict) -> dict:
     """Each observer's record of the state in hand, the bed under the columns computed once
     for all of them (Run2D.zb_held)."""
@@ -1148,7 +1137,10 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
                 stepping(t_stop, ig.SHORT)
                 if run.t < t_stop - eps:
                     t_a = run.t
-                    t_b = t_a + _next_step(run, carried[0])
+                    # the step advance_2d takes next: the fixed dt, or the CFL step the SHORT
+                    # call just returned (so the same number)
+                    fixed = run.config[ig.C_DT]
+                    t_b = t_a + (float(fixed) if fixed > 0.0 else carried[0])
                     # the step that would reach the run's end lands on it, as in a run without
                     # outputs, and the stops before it are recorded inside it like any other
                     last = t_b >= t_final - eps_final

@@ -86,13 +86,13 @@ def test_blended_records_match_landed_steps():
     u_landed = gauge[2, 0]
     wet = np.isfinite(u_dense) & np.isfinite(u_landed)
     assert wet.sum() > 20
-    # the two runs' trajectories drift apart by truncation error; the bore's speed at the
-    # probe is ~1.5 m/s
-    assert np.max(np.abs(u_dense[wet] - u_landed[wet])) < 0.05
+    # the two runs' trajectories drift apart by truncation error (measured 0.009 m/s; the
+    # bore's speed at the probe is ~1.9 m/s, 1.9 % of the peak force)
+    assert np.max(np.abs(u_dense[wet] - u_landed[wet])) < 0.02
     f_dense = ds["force_x"].values[0]
     peak = np.nanmax(np.abs(force[0, 0]))
     assert peak > 1.0
-    assert np.max(np.abs(f_dense - force[0, 0])) < 0.1 * peak
+    assert np.max(np.abs(f_dense - force[0, 0])) < 0.04 * peak
 
 
 def test_interval_mean_forces_add_up_to_the_impulse():

@@ -54,52 +54,6 @@ def _bin(x, y, n, c):
     return xmin, ymin, c, nx, ny, start, order
 
 
-@nb.njit(cache=True, parallel=True)
-def sample_points_2d(kind, qx, qy, x, y, vol, depth, h, u, v, zb, n, d_wet, out):
-    """out[:, p] = (eta, depth, u, v, area) at points (qx[p], qy[p]); NaN (area kept) if dry."""
-    kappa = 3.0 if kind == 0 else 2.0
-    h_max = 0.0
-    for i in range(n):
-        h_max = max(h_max, h[i])
-    xmin, ymin, c, nx, ny, start, order = _bin(x, y, n, kappa * h_max)
-    for p in nb.prange(qx.size):
-        px = qx[p]
-        py = qy[p]
-        cx = int(math.floor((px - xmin) / c))
-        cy = int(math.floor((py - ymin) / c))
-        area = 0.0
-        se = 0.0
-        sd = 0.0
-        su = 0.0
-        sv = 0.0
-        for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
-            for gx in range(max(cx - 1, 0), min(cx + 1, nx - 1) + 1):
-                cc = gy * nx + gx
-                for s in range(start[cc], start[cc + 1]):
-                    j = order[s]
-                    r = math.hypot(px - x[j], py - y[j])
-                    w = kernel_w(kind, 2, r, h[j])
-                    if w == 0.0:
-                        continue
-                    a = vol[j] / depth[j] * w
-                    area += a
-                    se += a * (zb[j] + depth[j])
-                    sd += a * depth[j]
-                    su += a * u[j]
-                    sv += a * v[j]
-        out[4, p] = area
-        if area < WET_FRACTION or sd / area < d_wet:
-            out[0, p] = np.nan
-            out[1, p] = np.nan
-            out[2, p] = np.nan
-            out[3, p] = np.nan
-        else:
-            out[0, p] = se / area
-            out[1, p] = sd / area
-            out[2, p] = su / area
-            out[3, p] = sv / area
-
-
 @nb.njit(cache=True, inline="always")
 def _mirror_sums(kind, px, py, xmin, ymin, c, nx, ny, start, order, x, y, vol, depth, h, u, v,
                  zb, su_sign, sv_sign, acc):
@@ -207,3 +161,16 @@ def sample_walled_2d(kind, qx, qy, x, y, vol, depth, h, u, v, zb, n, bounds, is_
         for p in range(qx.size):
             _sample_one(kind, qx[p], qy[p], reach, bounds, is_wall, xmin, ymin, c, nx, ny,
                         start, order, x, y, vol, depth, h, u, v, zb, d_wet, out, p)
+
+
+# no side within reach of any point: sample_points_2d's bounds
+_NO_SIDES = np.array([-np.inf, np.inf, -np.inf, np.inf])
+_NO_WALLS = np.zeros(4, dtype=np.int64)
+
+
+@nb.njit(cache=True)
+def sample_points_2d(kind, qx, qy, x, y, vol, depth, h, u, v, zb, n, d_wet, out):
+    """out[:, p] = (eta, depth, u, v, area) at points (qx[p], qy[p]) from the given points
+    alone (no sides: sample_walled_2d with every side at infinity); NaN (area kept) if dry."""
+    sample_walled_2d(kind, qx, qy, x, y, vol, depth, h, u, v, zb, n, _NO_SIDES, _NO_WALLS,
+                     d_wet, out)
