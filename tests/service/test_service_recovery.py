@@ -103,6 +103,28 @@ def test_kill_service_and_restart_every_job_finishes_once(tmp_path):
         srv2.stop()
 
 
+def _freeze_outside_a_write(pid: int, index: "os.PathLike") -> int:
+    """SIGSTOP ``pid`` at a moment it holds no write lock on the SQLite index; returns how many
+    tries that took. A process frozen inside one of its (sub-millisecond) write transactions
+    keeps SQLite's single write lock, and every other writer of the index waits on it (the
+    RUNBOOK says so under "A frozen worker"): that is SQLite's nature, not the lease's, so the
+    test freezes the worker between two writes and checks it did."""
+    for tries in range(1, 51):
+        os.kill(pid, signal.SIGSTOP)
+        probe = sqlite3.connect(index, timeout=0.2)
+        try:
+            probe.execute("BEGIN IMMEDIATE")
+            probe.rollback()
+            return tries
+        except sqlite3.OperationalError as exc:
+            assert "locked" in str(exc) or "busy" in str(exc), exc
+        finally:
+            probe.close()
+        os.kill(pid, signal.SIGCONT)
+        time.sleep(0.02)
+    raise AssertionError("the worker held the index's write lock at every try")
+
+
 def test_frozen_worker_loses_its_lease_and_the_job_moves(tmp_path):
     """SIGSTOP a worker mid-job: it stops renewing its lease, the lease runs out and another
     worker takes the job over; woken up, the old worker finds its lease lost and records
@@ -114,7 +136,7 @@ def test_frozen_worker_loses_its_lease_and_the_job_moves(tmp_path):
         sub = srv.submit(long_run("frozen", spacing=0.004, duration=1.0))
         st = srv.wait(sub["id"], ("running",), pred=lambda s: s["progress"] > 0.05)
         victim = _pid_of(st["worker"])
-        os.kill(victim, signal.SIGSTOP)
+        _freeze_outside_a_write(victim, tmp_path / "store" / "index.sqlite")
         st = srv.wait(sub["id"], timeout=60)
         assert st["status"] == "done" and st["attempts"] == 2 and st["completions"] == 1, st
         assert _pid_of(st["worker"]) != victim
