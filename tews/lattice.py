@@ -35,9 +35,9 @@ SQUARE_LATTICE_STABLE = {
 #   exact and reference solutions it is as accurate as wendland 1.3 was (thacker-2d 1.8 % of
 #   the amplitude against 1.4 %, the radial dam break 1.8 / 1.3 / 1.0 % against 1.5 / 1.4 /
 #   1.0 %), and wendland 0.96, the cheap stable choice, is less so (1.9 %; 3.0 / 2.4 / 1.4 %).
-#   On the conical island it gets the run-up on the island's front (90 deg, facing the wave)
-#   within 4 %, where both wendland choices are 30-36 % low; all three are 15-28 % high on the
-#   lee (270 deg). It costs 1.7-1.9x wendland 1.3's loop time (2.0-2.2x its CPU time).
+#   On the conical island it gets the run-up on the island's lee (90 deg, where the wrapped
+#   wave meets itself, the lab's highest) within 4 %, where both wendland choices are 30-36 %
+#   low; all three are 15-28 % high on the side facing the wave (270 deg). It costs 1.7-1.9x wendland 1.3's loop time (2.0-2.2x its CPU time).
 # The lab comparisons moved with the choice and were seen before it was made (README,
 # "Kernel and lattice"): they are not what it rests on.
 CASE_KERNEL_2D = ("quintic", 1.25)

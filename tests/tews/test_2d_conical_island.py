@@ -154,9 +154,10 @@ def test_runup_mean_error_stays_within_its_scatter(full_case):
 
 @nightly
 @pytest.mark.xfail(strict=True, reason="measured at spacing 0.05 m: 13 of the 24 angles within "
-                   "20 % (mean |error| 0.203): the front the wave hits (80-100 deg) within "
-                   "3-20 % but 85 and 95 deg 33-36 % low, the flanks (0, 22.5, 157.5, 180 deg) "
-                   "26-40 % high, the lee (202.5-337.5 deg) 16-36 % high; the model is symmetric about the wave's axis "
+                   "20 % (mean |error| 0.203): the lee, where the wrapped wave meets itself "
+                   "(80-100 deg), within 3-20 % but 85 and 95 deg 33-36 % low, the flanks (0, "
+                   "22.5, 157.5, 180 deg) 26-40 % high, the wave-facing side (202.5-337.5 deg) "
+                   "16-36 % high; the model is symmetric about the wave's axis "
                    "and the lab is not (0 against 180 deg: 5.2 against 5.5 cm). A converged "
                    "non-dispersive peer (FUNWAVE-TVD NSWE, 2.5 cm grid, SWALS' BP6 reference) "
                    "is further off: mean 0.28, 11/24")

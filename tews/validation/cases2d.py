@@ -447,7 +447,7 @@ def conical_island_metrics(ds, case: str = "B", despike: bool = True) -> dict:
     gave a 7.9 cm "run-up" against 3.6 cm around it. Elsewhere it changes little (case B at
     0.05 m: at most 3 %, 22.5 deg 6.55 -> 6.36 cm; 270 deg 9.84 -> 9.79 cm). ``despike=False``
     takes the dataset's ``max_runup``, the raw maximum over every step: case B at 0.05 m, the
-    front's run-up rises by at most 0.25 cm over the despiked series' (85 deg 6.54 -> 6.79 cm),
+    lee's run-up (80-100 deg) rises by at most 0.25 cm over the despiked series' (85 deg 6.54 -> 6.79 cm),
     but 75 / 105 deg read 5.63 cm against 4.22 cm (lab 3.43 / 3.51 cm), a one-column spike
     (mean error 22.9 % against 19.3 %).
 
