@@ -24,11 +24,11 @@ the last output, the maxima grid): see tews.simulation2d.
 
 Where checkpoints are taken
 - ``simulate(scenario, checkpoint_every=S, checkpoint_dir=DIR)`` (``tews run
-  --checkpoint-every S --checkpoint-dir DIR``), 1D or 2D: at the first output stop at or after
-  each multiple of S seconds of simulated time, as ``DIR/<name>-<hash12>-t<time>.ckpt.npz``
-  (the newest kept as well under ``...-latest.ckpt.npz``). Taking one does not change the run,
-  except in a run with no time-series output: asking for checkpoints then makes every output
-  time a stop, on which a step lands (its resume is still bitwise the checkpointed run).
+  --checkpoint-every S --checkpoint-dir DIR``), 1D or 2D: at the end of the first step past
+  an output stop at or after each multiple of S seconds of simulated time that leaves no
+  stop inside the step in hand (dense output, tews.outputs.dense: a checkpoint keeps no
+  record of a step's start), as ``DIR/<name>-<hash12>-t<time>.ckpt.npz`` (the newest kept as
+  well under ``...-latest.ckpt.npz``). Taking one changes neither the run nor its steps.
 - On instability (a SimulationError from the step loop): the last good state, i.e. the state at
   the last output stop before the failing interval, is written to
   ``DIR/<name>-<hash12>-failed-t<time>.ckpt.npz`` (DIR: checkpoint_dir, else
@@ -78,7 +78,7 @@ def checkpoint_path(directory: str | os.PathLike | None, name: str, scenario_has
 
 def next_time(t: float, every: float) -> float:
     """The first multiple of ``every`` after t (a checkpoint falls due at the first output stop
-    at or after it; the 1e-9 absorbs the round-off of t landing on a multiple)."""
+    at or after it, tews.outputs.dense; the 1e-9 absorbs the round-off of t landing on a multiple)."""
     return (math.floor(t / every + 1e-9) + 1) * every
 
 

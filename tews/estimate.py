@@ -34,8 +34,8 @@ Cost model (``quick_estimate``). The loop's wall time is
 - ``steps``: a fixed ``dt`` gives the exact count (``fixed_steps``). CFL steps come from a
   coarse twin of the scenario (``count_steps``): spacing times f, no outputs, no settling, run
   inside a strict time budget (``budget_s``, default TWIN_BUDGET_S); steps = the twin's natural
-  step rate x f x duration plus, in 1D, half a step per output stop (a 2D run records its
-  output times inside steps: ``stop_times``). f is the smallest factor whose
+  step rate x f x duration (the run records its output times inside steps, ``stop_times``:
+  they cost no step). f is the smallest factor whose
   twin is predicted to fit the budget, but the twin keeps at least TWIN_MIN_PARTICLES particles
   (coarser twins miscount: Thacker 1D at 25 particles +30 %, 2D twins below ~80 particles -30
   to -40 %); a twin that cannot finish in the budget is stopped and its step rate extrapolated
@@ -671,22 +671,12 @@ def features(sc: Scenario) -> dict:
 
 
 def stop_times(sc: Scenario):
-    """The times at which the run's loop cuts a step short (the solver's rule). 1D: every
-    output time when a writer records series, snapshot times, the end. 2D: only the end, as
-    output times there are recorded inside steps (dense output, tews.simulation2d._loop_2d)."""
+    """The times at which the run's loop cuts a step short (the solver's rule): only the end,
+    1D and 2D, as output and snapshot times are recorded inside steps (dense output,
+    tews.outputs.dense)."""
     import numpy as np
 
-    from tews.simulation import _output_times
-
-    if sc.dim == 2:
-        return np.array([0.0, float(sc.duration)])
-    out = sc.outputs
-    series = (bool(out.gauges) or out.runup) if sc.dim == 1 else (
-        bool(out.gauges) or bool(getattr(out, "transects", None))
-        or getattr(out, "maxima", None) is not None or bool(sc.structures))
-    stops = set(_output_times(sc).tolist()) if series else {0.0, float(sc.duration)}
-    stops.update(float(t) for t in out.snapshots_at)
-    return np.array(sorted(stops))
+    return np.array([0.0, float(sc.duration)])
 
 
 def fixed_steps(sc: Scenario) -> int:

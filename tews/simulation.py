@@ -4,9 +4,11 @@
 
 The run is split in three nouns, as in Clawpack: the initial ``State`` built from the scenario
 (``tews.setup``), the jitted step loop (``tews.core.integrator.advance_1d``), and this
-controller, which advances from one output time to the next and lets each output writer
-(gauges, run-up, snapshots, diagnostics) record what it was asked for, and nothing else. An
-output kind the scenario does not ask for has no writer and costs nothing.
+controller, which advances through the output times and lets each output writer (gauges,
+run-up, snapshots, diagnostics) record what it was asked for, and nothing else. The outputs
+do not shorten any step (tews.outputs.dense: a time inside a step is recorded from the step's
+two ends), so they change neither the run nor its cost; an output kind the scenario does not
+ask for has no writer and costs nothing.
 
 ``wall_time_s`` is the time-stepping loop alone (no compile, no output, no I/O);
 ``compile_time_s`` is the time spent compiling or loading the Numba cache in this process.
@@ -28,7 +30,9 @@ from tews.core import integrator as ig
 from tews.core.bed import bed_elevations
 from tews.core.kernels import KERNEL_IDS, SUPPORT
 from tews.errors import SimulationError
+from tews.outputs import dense
 from tews.outputs.dataset import make_dataset
+from tews.outputs.dense import lerp_outputs
 from tews.outputs.gauges import sample_gauges_1d
 from tews.outputs.runup import shoreline_1d
 from tews.scenario import Scenario, load_scenario
@@ -186,8 +190,10 @@ def _fail(run: Run1D, status: int, bad: int):
     raise SimulationError(ig.STATUS.get(status, f"status {status}"), run.t, run.steps, pid, pos)
 
 
-def advance(run: Run1D, t_end: float) -> None:
-    """Step the run to t_end (raises SimulationError on an invalid state)."""
+def advance(run: Run1D, t_end: float, mode: int = ig.LAND) -> None:
+    """Step the run to t_end (raises SimulationError on an invalid state). ``mode``: what the
+    step that would pass t_end does (tews.core.integrator): LAND shortens it to end there,
+    SHORT stops before it, PASS takes it and stops after it."""
     if "sleep_window" in run.extra:  # numerics.sleep (tews.core.sleep), set after settling
         from tews.core.sleep import advance_sleep_1d
 
@@ -195,7 +201,7 @@ def advance(run: Run1D, t_end: float) -> None:
             run.state, run.ids, run.n, run.config, run.flags, run.bed_x, run.bed_z, run.moments,
             run.slides, run.motion_t, run.motion_s, run.slide_buf, run.t, t_end, *run.ext,
             run.stats, run.extra["sleep_window"], run.extra["sleep_params"], run.runup_extremes,
-            run.land_at_low_x, run.d_wet)
+            run.land_at_low_x, run.d_wet, mode)
         run.t, run.n = t, n
         run.steps += steps
         if status != 0:
@@ -205,7 +211,7 @@ def advance(run: Run1D, t_end: float) -> None:
         run.state, run.ids, run.n, run.config, run.flags, run.bed_x, run.bed_z, run.moments,
         run.slides,
         run.motion_t, run.motion_s, run.slide_buf, run.t, t_end, *run.ext, run.stats,
-        run.runup_extremes, run.land_at_low_x, run.d_wet)
+        run.runup_extremes, run.land_at_low_x, run.d_wet, mode)
     run.t, run.n = t, n
     run.steps += steps
     if status != 0:
@@ -313,12 +319,18 @@ class GaugeWriter:
         self.depth = np.full_like(self.eta, np.nan)
         self.u = np.full_like(self.eta, np.nan)
 
-    def record(self, run: Run1D, k: int) -> None:
+    def sample(self, run: Run1D) -> np.ndarray:
+        """rows (eta, depth, u) at the gauges for the state in hand (NaN where dry)."""
         s = run.state
-        eta, d, u = np.empty(self.x.size), np.empty(self.x.size), np.empty(self.x.size)
+        out = np.empty((3, self.x.size))
         sample_gauges_1d(run.kernel_id, self.x, s[ig.X], s[ig.VOL], s[ig.DEPTH], s[ig.H],
-                         s[ig.U], surface(run), run.n, run.d_wet, eta, d, u)
-        self.eta[:, k], self.depth[:, k], self.u[:, k] = eta, d, u
+                         s[ig.U], surface(run), run.n, run.d_wet, out[0], out[1], out[2])
+        return out
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        self.eta[:, k], self.depth[:, k], self.u[:, k] = value
 
     def dataset(self) -> dict:
         dims = ("gauge", "time")
@@ -340,11 +352,17 @@ class RunupWriter:
         self.x = np.full(n_times, np.nan)
         self.z = np.full(n_times, np.nan)
 
-    def record(self, run: Run1D, k: int) -> None:
+    def sample(self, run: Run1D) -> np.ndarray:
+        """(shoreline x, run-up) of the state in hand."""
         s = run.state
-        self.x[k], self.z[k] = shoreline_1d(s[ig.X], s[ig.DEPTH], run.n, run.land_at_low_x,
-                                            run.d_wet, run.bed_x, run.bed_z, run.slide_buf,
-                                            run.slides.shape[0] > 0)
+        return np.array(shoreline_1d(s[ig.X], s[ig.DEPTH], run.n, run.land_at_low_x,
+                                     run.d_wet, run.bed_x, run.bed_z, run.slide_buf,
+                                     run.slides.shape[0] > 0), dtype=np.float64)
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        self.x[k], self.z[k] = value
 
     def dataset(self, extremes: np.ndarray) -> dict:
         """``extremes``: the run's runup_extremes, every step's end (so every output but the
@@ -361,21 +379,31 @@ class RunupWriter:
         }
 
 
+SNAPSHOT_FIELDS = ("x", "depth", "eta", "u")
+
+
 class SnapshotWriter:
     """Every particle at the scenario's snapshot times (NaN-padded past particles that left)."""
 
     def __init__(self, run: Run1D, times: list[float]):
         self.times = sorted(times)
         shape = (len(self.times), run.n0)
-        self.fields = {k: np.full(shape, np.nan) for k in ("x", "depth", "eta", "u")}
+        self.fields = {k: np.full(shape, np.nan) for k in SNAPSHOT_FIELDS}
 
-    def record(self, run: Run1D, k: int) -> None:
+    def sample(self, run: Run1D) -> np.ndarray:
+        """rows x, depth, eta, u by original particle index (NaN: left the domain)."""
         s, n = run.state, run.n
         pid = run.ids[0, :n]
-        self.fields["x"][k, pid] = s[ig.X, :n]
-        self.fields["depth"][k, pid] = s[ig.DEPTH, :n]
-        self.fields["eta"][k, pid] = surface(run)
-        self.fields["u"][k, pid] = s[ig.U, :n]
+        out = np.full((len(SNAPSHOT_FIELDS), run.n0), np.nan)
+        for row, val in enumerate((s[ig.X, :n], s[ig.DEPTH, :n], surface(run), s[ig.U, :n])):
+            out[row, pid] = val
+        return out
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        for row, name in enumerate(SNAPSHOT_FIELDS):
+            self.fields[name][k] = value[row]
 
     def dataset(self) -> dict:
         dims = ("snapshot_time", "particle")
@@ -440,7 +468,7 @@ def simulate(scenario: Scenario | dict | str, progress=None, checkpoint_every: f
     """Like run(), and also returns the final state (for profiles and tests).
 
     ``checkpoint_every`` (simulated seconds) writes a checkpoint (tews.checkpoint) at the first
-    output stop at or after each multiple, into ``checkpoint_dir``; ``resume(path)`` carries
+    output stop at or after each multiple (tews.checkpoint), into ``checkpoint_dir``; ``resume(path)`` carries
     such a run on to the same, bitwise, result. Whether or not checkpoints are asked for, a run
     that goes unstable writes its last good state as a checkpoint and names it in the
     SimulationError (``checkpoint_dir``, else $TMPDIR/tews-checkpoints).
@@ -547,53 +575,82 @@ def _restore(run: Run1D, snap: tuple) -> None:
     run.stats[...] = stats
 
 
+class _EnergyObserver:
+    """The energy series as an output writer (sample / blend / put, tews.outputs.dense)."""
+
+    def __init__(self, lp: _Loop):
+        self.lp = lp
+
+    @staticmethod
+    def sample(run: Run1D) -> float:
+        return float(sum(energy(run)[1:]))
+
+    blend = staticmethod(lerp_outputs)
+
+    def put(self, k: int, value: float) -> None:
+        self.lp.energy_series[k] = value
+
+
+class _Stepper1D:
+    """What tews.outputs.dense.run_stops drives in 1D (advance_1d or the sleeping loop)."""
+
+    def __init__(self, lp: _Loop, checkpoint_dir=None):
+        self.lp, self.run, self.checkpoint_dir = lp, lp.run, checkpoint_dir
+
+    def advance(self, t_end: float, mode: int) -> None:
+        """advance, its time added to the loop's (wall_time_s: the stepping alone)."""
+        t0 = time.perf_counter()
+        try:
+            advance(self.run, t_end, mode)
+        finally:
+            self.lp.loop_seconds += time.perf_counter() - t0
+
+    def next_step(self) -> float:
+        """The fixed dt, or the CFL step of the state in hand (the number the step loops take:
+        ig.cfl_step over every particle, asleep or not)."""
+        run = self.run
+        fixed = float(run.config[ig.C_DT])
+        if fixed > 0.0:
+            return fixed
+        return float(ig.cfl_step(run.state, run.n, run.config[ig.C_G], run.config[ig.C_CFL]))
+
+    def observe(self, observers: dict) -> dict:
+        if not observers:
+            return {}
+        _update_slide_buf(self.run)
+        return {name: w.sample(self.run) for name, w in observers.items()}
+
+    def good(self) -> tuple:
+        return _snapshot(self.run)
+
+    def restore(self, good: tuple) -> None:
+        _restore(self.run, good)
+
+    def checkpoint(self, tag: str):
+        return save_checkpoint(self.lp, self.checkpoint_dir, tag=tag)
+
+
 def _loop(lp: _Loop, progress=None, checkpoint_every: float | None = None,
           checkpoint_dir=None) -> None:
-    """Advance from stop lp.k to the end, recording outputs and taking checkpoints.
+    """Advance from stop lp.k to the end, recording outputs and taking checkpoints, with dense
+    output (tews.outputs.dense: the outputs change neither the run nor its number of steps).
 
     On a SimulationError the state of the last stop reached (the last good state) is written
     as a checkpoint and its path put in the error before it is raised again.
     """
-    from tews import checkpoint as ck
-
-    run, scenario = lp.run, lp.scenario
+    observers = {}
+    if lp.gauge_w is not None:
+        observers["gauges"] = lp.gauge_w
+    if lp.runup_w is not None:
+        observers["runup"] = lp.runup_w
+    if observers:
+        observers["energy"] = _EnergyObserver(lp)
+    if lp.snap_w is not None:
+        observers[dense.SNAPSHOTS] = lp.snap_w
     record_index = {float(t): k for k, t in enumerate(lp.times)}
     snap_index = {float(t): k for k, t in enumerate(lp.snap_w.times)} if lp.snap_w else {}
-    writers = lp.writers
-    next_ckpt = None
-    if checkpoint_every:
-        next_ckpt = ck.next_time(run.t, checkpoint_every)
-    good = _snapshot(run)
-    while lp.k < lp.stops.size:
-        t_stop = float(lp.stops[lp.k])
-        if t_stop > run.t:
-            t0 = time.perf_counter()
-            try:
-                advance(run, t_stop)
-            except SimulationError as exc:
-                lp.loop_seconds += time.perf_counter() - t0
-                _restore(run, good)
-                path = save_checkpoint(lp, checkpoint_dir, tag="failed")
-                raise SimulationError(exc.what, exc.time, exc.step, exc.particle, exc.position,
-                                      checkpoint=str(path), last_good_time=run.t) from None
-            lp.loop_seconds += time.perf_counter() - t0
-        k = record_index.get(t_stop)
-        if writers and k is not None:
-            _update_slide_buf(run)
-            for w in writers:
-                w.record(run, k)
-            lp.energy_series[k] = sum(energy(run)[1:])
-        ks = snap_index.get(t_stop)
-        if ks is not None:
-            _update_slide_buf(run)
-            lp.snap_w.record(run, ks)
-        lp.k += 1
-        good = _snapshot(run)
-        if next_ckpt is not None and run.t >= next_ckpt - 1e-9 and lp.k < lp.stops.size:
-            save_checkpoint(lp, checkpoint_dir)
-            next_ckpt = ck.next_time(run.t, checkpoint_every)
-        if progress is not None:
-            progress(min(run.t / scenario.duration, 1.0))
+    dense.run_stops(lp, observers, record_index, snap_index, _Stepper1D(lp, checkpoint_dir),
+                    progress, checkpoint_every)
 
 
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,

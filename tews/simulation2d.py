@@ -65,7 +65,8 @@ from tews.core.bed2d import TABLE, bed_arrays_2d, bed_fields_2d
 from tews.core.gridbed2d import grid_bed_at, no_tables, smoothed_grid_tables
 from tews.core.kernels import KERNEL_IDS
 from tews.errors import SimulationError
-from tews.outputs import runup2d
+from tews.outputs import dense, runup2d
+from tews.outputs.dense import lerp_outputs
 from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
@@ -564,17 +565,6 @@ def energy(run: Run2D):
 # Each writer: sample(run), the record of the state in hand; blend(a, b, w), the record at
 # t_a + w (t_b - t_a) from the records a, b of two states (dense output, _loop_2d); put(k, r),
 # r stored as output k.
-def lerp_outputs(a, b, w):
-    """(1 - w) a + w b where both are finite, else the value of the nearer of the two (a for
-    w < 1/2): a gauge that is dry on one side of the step reads what the nearer state says."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    both = np.isfinite(a) & np.isfinite(b)
-    with np.errstate(invalid="ignore"):
-        mixed = (1.0 - w) * a + w * b
-    return np.where(both, mixed, a if w < 0.5 else b)
-
-
 class GaugeWriter2D:
     def __init__(self, run: Run2D, n_times: int):
         gauges = run.scenario.outputs.gauges
@@ -843,7 +833,7 @@ def simulate_2d(scenario: Scenario | dict | str, progress=None,
     """Run a 2D scenario: (Dataset, final Run2D); raises SimulationError if it goes unstable.
 
     Checkpoints as in 1D (tews.checkpoint): ``checkpoint_every`` (simulated seconds) writes one
-    at the first output stop at or after each multiple, into ``checkpoint_dir``;
+    at the first output stop at or after each multiple (tews.checkpoint), into ``checkpoint_dir``;
     ``resume_2d(path)`` (or ``tews run --resume``) carries it on to the same, bitwise, result.
     A run that goes unstable writes its last good state as a checkpoint and names it in the
     SimulationError (``checkpoint_dir``, else $TMPDIR/tews-checkpoints).
@@ -1071,122 +1061,54 @@ def _observe(run: Run2D, observers: dict) -> dict:
         run.zb_held = None
 
 
-def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=None,
-             checkpoint_every: float | None = None, checkpoint_dir=None) -> None:
-    """Advance from stop lp.k to the end, recording outputs and taking checkpoints.
+class _Stepper2D:
+    """What tews.outputs.dense.run_stops drives in 2D: advance_2d's steps, with the CFL step
+    of the state in hand carried from call to call (advance_2d's ``dt_next``)."""
 
-    Dense output: the steps are those of a run without outputs, and a stop that falls inside
-    a step is recorded from the two states around it. The loop steps to the last state before
-    the stop (advance_2d's SHORT), records what the stops inside the next step need, takes
-    that step in full (PASS), records again, and each stop blends the two (each writer's
-    ``blend``: linear in time for gauges, transects, snapshots and energy, the trapezoid cut at
-    the stop for a structure's impulse, the larger of the two for the maxima). The outputs
-    therefore do not change the run: the final state is bitwise the same with gauges every
-    0.01 s or none, with checkpoints or without (tested), and asking for dense outputs costs
-    no steps (the dam break on the column: 1051 steps when every stop was landed on, 994 now).
-    Only the last stop, the run's duration, is landed on, so that the run ends there: the step
-    that would reach it ends on it, as in a run without outputs, and any stop before it inside
-    that step is recorded from its two ends.
+    def __init__(self, lp: _Loop2D, checkpoint_dir=None):
+        self.lp, self.run, self.checkpoint_dir = lp, lp.run, checkpoint_dir
+        self.carried = 0.0
 
-    On a SimulationError the state of the last stop reached (the last good state) is written
-    as a checkpoint and its path put in the error before it is raised again.
-    """
-    from tews import checkpoint as ck
-
-    run, scenario = lp.run, lp.scenario
-    observers = {name: w for name, w in lp.writers.items() if w is not None and w in writers}
-    if writers:
-        observers["energy"] = _EnergyObserver(lp)
-    if snap_w is not None:
-        observers["snapshots"] = snap_w
-
-    def wanted(t_stop):
-        """The observers a stop records: the writers at an output time, the snapshots at a
-        snapshot time (name -> its index there)."""
-        want = {}
-        k = record_index.get(t_stop)
-        if writers and k is not None:
-            want.update({name: k for name in observers if name != "snapshots"})
-        ks = snap_index.get(t_stop)
-        if ks is not None:
-            want["snapshots"] = ks
-        return want
-
-    carried = [0.0]  # the CFL step of the state in hand, from call to call (advance_2d)
-
-    def stepping(t_end, mode):
+    def advance(self, t_end: float, mode: int) -> None:
         """advance, its time added to the loop's (wall_time_s: the stepping alone, without
         the records)."""
         t0 = time.perf_counter()
         try:
-            carried[0] = advance(run, t_end, mode, carried[0])
+            self.carried = advance(self.run, t_end, mode, self.carried)
         finally:
-            lp.loop_seconds += time.perf_counter() - t0
+            self.lp.loop_seconds += time.perf_counter() - t0
 
-    next_ckpt = ck.next_time(run.t, checkpoint_every) if checkpoint_every else None
-    good = _good_state(run)
-    t_final = float(lp.stops[-1])
-    eps_final = 1e-12 * max(1.0, abs(t_final))
-    bracket = None  # ((t_a, samples), (t_b, samples)): the step over the stops in hand
-    while lp.k < lp.stops.size:
-        t_stop = float(lp.stops[lp.k])
-        eps = 1e-12 * max(1.0, abs(t_stop))
-        want = wanted(t_stop)
-        if run.t < t_stop - eps:
-            try:
-                stepping(t_stop, ig.SHORT)
-                if run.t < t_stop - eps:
-                    t_a = run.t
-                    # the step advance_2d takes next: the fixed dt, or the CFL step the SHORT
-                    # call just returned (so the same number)
-                    fixed = run.config[ig.C_DT]
-                    t_b = t_a + (float(fixed) if fixed > 0.0 else carried[0])
-                    # the step that would reach the run's end lands on it, as in a run without
-                    # outputs, and the stops before it are recorded inside it like any other
-                    last = t_b >= t_final - eps_final
-                    if last:
-                        t_b = t_final
-                    need = {}
-                    for t_next in lp.stops[lp.k:]:
-                        if t_next > t_b + eps:
-                            break
-                        need.update(wanted(float(t_next)))
-                    picked = {name: observers[name] for name in need}
-                    before = _observe(run, picked)
-                    if last:
-                        stepping(t_final, ig.LAND)
-                    else:
-                        stepping(t_stop, ig.PASS)
-                    bracket = ((t_a, before), (run.t, _observe(run, picked)))
-                else:
-                    bracket = None
-            except SimulationError as exc:
-                _restore_good(run, good)
-                path = save_checkpoint_2d(lp, checkpoint_dir, tag="failed")
-                raise SimulationError(exc.what, exc.time, exc.step, exc.particle, exc.position,
-                                      checkpoint=str(path), last_good_time=run.t) from None
-        if want:
-            inside = bracket is not None and bracket[0][0] < t_stop <= bracket[1][0] + eps
-            if inside and abs(t_stop - bracket[1][0]) <= eps:  # the step ended on the stop
-                values = {name: bracket[1][1][name] for name in want}
-            elif inside:
-                (t_a, a), (t_b, b) = bracket
-                w = min((t_stop - t_a) / (t_b - t_a), 1.0)
-                values = {name: observers[name].blend(a[name], b[name], w) for name in want}
-            else:  # the state is at the stop (t = 0, a stop the run was already at)
-                values = _observe(run, {name: observers[name] for name in want})
-            for name, idx in want.items():
-                observers[name].put(idx, values[name])
-        lp.k += 1
-        good = _good_state(run)
-        # not while the step in hand still holds stops: a checkpoint keeps no bracket
-        free = lp.k >= lp.stops.size or float(lp.stops[lp.k]) > run.t + eps
-        if (next_ckpt is not None and run.t >= next_ckpt - 1e-9 and lp.k < lp.stops.size
-                and free):
-            save_checkpoint_2d(lp, checkpoint_dir)
-            next_ckpt = ck.next_time(run.t, checkpoint_every)
-        if progress is not None:
-            progress(min(run.t / scenario.duration, 1.0))
+    def next_step(self) -> float:
+        """The fixed dt, or the CFL step the last call returned (the number advance_2d takes)."""
+        fixed = float(self.run.config[ig.C_DT])
+        return fixed if fixed > 0.0 else self.carried
+
+    def observe(self, observers: dict) -> dict:
+        return _observe(self.run, observers)
+
+    def good(self) -> tuple:
+        return _good_state(self.run)
+
+    def restore(self, good: tuple) -> None:
+        _restore_good(self.run, good)
+
+    def checkpoint(self, tag: str):
+        return save_checkpoint_2d(self.lp, self.checkpoint_dir, tag=tag)
+
+
+def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=None,
+             checkpoint_every: float | None = None, checkpoint_dir=None) -> None:
+    """Advance from stop lp.k to the end, recording outputs and taking checkpoints, with dense
+    output (tews.outputs.dense: the outputs change neither the run nor its number of steps;
+    the dam break on the column with gauges every 0.01 s: 994 steps, 1051 when a step landed
+    on each output time)."""
+    observers = {name: w for name, w in lp.writers.items() if w is not None and w in writers}
+    if writers:
+        observers["energy"] = _EnergyObserver(lp)
+    if snap_w is not None:
+        observers[dense.SNAPSHOTS] = snap_w
+    dense.run_stops(lp, observers, record_index, snap_index, _Stepper2D(lp, checkpoint_dir),
+                    progress, checkpoint_every)
 
 
 def save_checkpoint_2d(lp: _Loop2D, directory=None, tag: str = ""):

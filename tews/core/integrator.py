@@ -37,6 +37,12 @@ from tews.sources.landslide import add_slide_elevations, add_slide_gradients, sl
 X, U, VOL, HCONST, HMAX, DEPTH, H, ALPHA, ACC, CORR, RATE, DZDH, HBOUND = range(13)
 N_FIELDS = 13
 
+# the step loops' modes (1D and 2D): what the step that would pass t_end does. LAND shortens
+# it to end on t_end; SHORT returns before it (t <= t_end < t + the next step), so that the
+# caller can record the state before an output time; PASS takes it in full and returns after
+# it, past t_end. SHORT then PASS is tews.outputs.dense's dense output.
+LAND, SHORT, PASS = 0, 1, 2
+
 STATUS = {
     0: "ok",
     1: "non-finite position, velocity or depth (NaN/Inf)",
@@ -197,8 +203,9 @@ def _enforce_order_and_ends(state, ids, n, config, flags, stats):
 @nb.njit(cache=True)
 def advance_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, motion_t, motion_s,
                slide_buf, t, t_end, ext_x, ext_u, ext_vol, ext_h, ext_depth, ext_alpha,
-               ext_corr, ext_parent, stats, runup_extremes, land_at_low_x, d_wet):
-    """Step from t to t_end (the last step is shortened to land on t_end).
+               ext_corr, ext_parent, stats, runup_extremes, land_at_low_x, d_wet, mode=LAND):
+    """Step from t toward t_end; ``mode`` (LAND, SHORT or PASS, above) says what the step
+    that would pass t_end does.
 
     Returns (t, n, steps, status, particle). ``state[ACC]`` must hold a(t) on entry.
     ``runup_extremes`` (empty without run-up output) takes in the run-up after every step
@@ -220,7 +227,10 @@ def advance_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, moti
             if dt < 1e-12:
                 return t, n, steps, 4, -1
         if t + dt > t_end - eps_t:
-            dt = t_end - t
+            if mode == SHORT:
+                break
+            if mode == LAND:
+                dt = t_end - t
         half = 0.5 * dt
         for i in range(n):
             u[i] += half * acc[i]

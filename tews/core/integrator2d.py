@@ -41,6 +41,7 @@ from tews.core.cells import (G_INVC, PARALLEL_LOOPS, STEP_CHUNKS, cell_grid, cel
 from tews.core.depth2d import depth_solve_2d
 from tews.core.friction import manning_friction_2d
 from tews.core.gridbed2d import smoothed_grid_bed
+from tews.core.integrator import LAND, PASS, SHORT  # noqa: F401 (the step loops' modes)
 from tews.core.momentum2d import gradient_correction_2d, pair_forces_2d
 from tews.outputs.runup2d import runup_candidates_2d, track_runup_2d
 from tews.sources.landslide import slide_state
@@ -63,8 +64,6 @@ STATUS = {
     6: "a particle entered a structure (and its mirror across the nearest face is inside one too)",
 }
 GROW = 7  # internal: the extended arrays are too small
-# advance_2d's modes: what the step that would pass t_end does (its docstring)
-LAND, SHORT, PASS = 0, 1, 2
 
 (C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP,
  C_FIRE, C_FIRE_ALPHA, C_FIRE_POS) = range(16)

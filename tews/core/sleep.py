@@ -168,8 +168,9 @@ def accelerations_window(state, n, ws, we, config, flags, bed_x, bed_z, moments,
 def advance_sleep_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides, motion_t,
                      motion_s, slide_buf, t, t_end, ext_x, ext_u, ext_vol, ext_h, ext_depth,
                      ext_alpha, ext_corr, ext_parent, stats, window, sleep, runup_extremes,
-                     land_at_low_x, d_wet):
-    """tews.core.integrator.advance_1d with the quiet water asleep (module notes).
+                     land_at_low_x, d_wet, mode=ig.LAND):
+    """tews.core.integrator.advance_1d with the quiet water asleep (module notes); ``mode``
+    as there (LAND, SHORT or PASS).
 
     ``window`` (int64[4]): the awake window [ws, we) whose ``state[ACC]`` is valid on entry, and
     two counters (awake particle-steps, steps computed in full). ``sleep``: (u_tol, a_tol).
@@ -193,7 +194,10 @@ def advance_sleep_1d(state, ids, n, config, flags, bed_x, bed_z, moments, slides
                 window[W_S], window[W_E] = ws, we
                 return t, n, steps, 4, -1
         if t + dt > t_end - eps_t:
-            dt = t_end - t
+            if mode == ig.SHORT:
+                break
+            if mode == ig.LAND:
+                dt = t_end - t
         half = 0.5 * dt
         for i in range(ws, we):
             u[i] += half * acc[i]
