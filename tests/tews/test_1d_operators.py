@@ -220,3 +220,50 @@ def test_graded_layout_keeps_a_deep_beach_at_rest():
     ds, _ = simulate(sc)
     assert ds.attrs["max_speed_m_s"] < 1e-3
     assert ds.attrs["mass_relative_error"] < 1e-13
+
+
+def _pair_collapse():
+    """A film of unit columns (spacing 1, volume 1) with a light particle (volume 0.55, a
+    1.8x heavier partner) closing in on the middle column geometrically, r = 0.5 * 0.7^k, one
+    depth solve per position with the last solved depth as the first guess: each root is
+    within the jump bounds of the one before, so only the spike test can see the collapse.
+    Returns the light particle's (depth, bound) after each solve."""
+    from tews.core.depth import depth_solve_1d
+
+    h_factor, kind = 1.3, KERNEL_IDS["quintic"]
+    film = np.arange(21, dtype=np.float64)
+    vol = np.r_[np.ones(21), 0.55]
+    h_const = h_factor * vol
+    h_max = 100.0 * h_factor * vol
+    depth = np.ones(vol.size)
+    h = h_const / depth
+    alpha = np.ones(vol.size)
+    bound = np.zeros(vol.size)
+    out = []
+    for k in range(25):
+        x = np.r_[film, 10.0 + 0.5 * 0.7 ** k]
+        order = np.argsort(x, kind="mergesort")
+        xs, vs = x[order], vol[order]
+        d, hh, a, b = depth[order], h[order], alpha[order], bound[order]
+        depth_solve_1d(kind, xs, vs, xs.size, 0, xs.size, h_const[order], h_max[order], d, hh,
+                       a, b, 1e-10, 30)
+        depth[order], h[order], alpha[order], bound[order] = d, hh, a, b
+        out.append((depth[-1], bound[-1]))
+    return out
+
+
+def test_depth_solve_holds_a_gradually_collapsing_pair():
+    """The collapsed root of an overlapping pair (tews.core.depth, "Degenerate roots"): a
+    light particle sitting on a heavier one has a root with h ~ their separation, and its
+    depth grows as 1 / r. Reached gradually the root passes the jump test at every solve;
+    the spike test (depth more than SPIKE_MAX times both adjacent particles') holds h, so
+    the depth stays a few times the film's instead of growing without bound."""
+    out = _pair_collapse()
+    depths = np.array([d for d, _ in out])
+    bounds = np.array([b for _, b in out])
+    # apart, its own root: the film's depth plus its own volume's share
+    assert bounds[0] == 0 and 1.0 < depths[0] < 1.6
+    assert (bounds[-10:] == 2).all()  # held while it overlaps (measured from r = 0.059)
+    # the explicit sum at the held h: bounded (measured 5.7 x the film's depth; without the
+    # spike test the depth grows as 1 / r, past 10^3 at r = 1e-4)
+    assert depths.max() < 8.0

@@ -39,7 +39,25 @@ the previous step for this step; its depth is the explicit sum at that h and alp
 jump test is skipped at the first solve of a run, whose guess is only the laid-out depth). With h
 fixed the pair forces of that particle are the exact gradient of the energy again (a fixed-h
 SPH particle), and the overlap costs only the bounded fixed-h repulsion. Held particles are
-counted (``h_held_count`` in a result's attrs). Effect on accuracy: none where F' >= 0.1 (the
+counted (``h_held_count`` in a result's attrs).
+
+The collapse can also come on gradually (found in session 11, when 1D dense output changed
+the step sequence of synolakis-breaking): where the partner is heavy enough (for the quintic
+at h = 1.3 dx, V_j > 1.6 V_i) the pair has a second root with h ~ r_ij / q*, q* the root of
+h W(q h, h) = (h_factor - f0 h_factor) V_i / V_j, so d_i grows as 1 / r_ij as they close, by
+less than the jump bounds per step when they close slowly. Measured there: a film particle
+overtaking a 1.7x heavier one went 1.3e-3 -> 1.3 m deep in 25 steps (h 0.35 -> 3.4e-4 m), the
+CFL step fell to 1.8e-5 s, and that column's run-up (its bed plus its depth) read R/d = 1.23
+for one step; zhou-teng's shoreline had the same at 60x its partner's depth. Such a depth is
+a spike over its neighbours, which a smoothed depth field never has (the largest ratio of a
+particle's depth to both adjacent particles' in the 1D cases' runs: 1.21, at Stoker's bore),
+so a root deeper than SPIKE_MAX = 4 times both adjacent particles' first guesses is held
+too. After it, the ratio stays below 6 on synolakis-breaking and 12.5 on zhou-teng (483 and
+157 before), and no other case's figures moved (tests/tews/test_1d_operators.py has the
+pair). The 2D solve, parallel over particles, has only the jump and F' tests (its neighbours'
+depths are being written as it runs); no 2D case has shown the gradual collapse.
+
+Effect on accuracy: none where F' >= 0.1 (the
 bulk has F' ~ 1, contact fronts of Stoker 0.18-0.5: never held there, Stoker L1 unchanged at
 0.310 %); on synolakis-breaking 122 of 6.6 million depth solves are held, the run completes,
 energy falls by 1.8 % (viscosity), the fastest particle moves at 4.6 m/s (the bore's
@@ -63,6 +81,9 @@ import numba as nb
 from tews.core.kernels import kernel
 
 FP_HOLD = 0.1  # a converged F' below this is a degenerate root: h is held (module notes)
+# A root whose depth is more than this many times both adjacent particles' (their first
+# guesses) is the collapsed root of an overlapping pair, reached gradually (module notes)
+SPIKE_MAX = 4.0
 FP_NEWTON_FLOOR = 0.05  # floor of F' inside the Newton iteration only (a step size, not a force)
 # A root further than this from the continuity first guess is not the particle's own root.
 JUMP_MIN = 0.5
@@ -137,10 +158,16 @@ def depth_solve_1d(kind, ext_x, ext_vol, total, offset, n, h_const, h_max, depth
     failures = 0
     iterations = 0
     held = 0
+    before = 0.0  # the first guess of particle i - 1 (its own is overwritten by then)
     for i in range(n):
         k = offset + i
         xi = ext_x[k]
         guess = depth[i]
+        # the adjacent particles' depths as this solve starts (their first guesses)
+        adjacent = before
+        if i + 1 < n and depth[i + 1] > adjacent:
+            adjacent = depth[i + 1]
+        before = guess
         d = guess
         fp = 1.0
         converged = False
@@ -195,7 +222,9 @@ def depth_solve_1d(kind, ext_x, ext_vol, total, offset, n, h_const, h_max, depth
             alpha[i] = 1.0
             depth[i] = d
             h[i] = h_max[i]
-        elif converged and fp >= FP_HOLD and (bound[i] < 0.0 or JUMP_MIN * guess <= d <= JUMP_MAX * guess):
+        elif converged and fp >= FP_HOLD and (bound[i] < 0.0 or (
+                JUMP_MIN * guess <= d <= JUMP_MAX * guess
+                and (adjacent <= 0.0 or d <= SPIKE_MAX * adjacent))):
             bound[i] = 0
             alpha[i] = fp
             depth[i] = d
