@@ -382,8 +382,10 @@ class RunupWriter:
 SNAPSHOT_FIELDS = ("x", "depth", "eta", "u")
 
 
-class SnapshotWriter:
+class SnapshotWriter(dense.ParticleRecords):
     """Every particle at the scenario's snapshot times (NaN-padded past particles that left)."""
+
+    FIELDS = SNAPSHOT_FIELDS
 
     def __init__(self, run: Run1D, times: list[float]):
         self.times = sorted(times)
@@ -393,17 +395,8 @@ class SnapshotWriter:
     def sample(self, run: Run1D) -> np.ndarray:
         """rows x, depth, eta, u by original particle index (NaN: left the domain)."""
         s, n = run.state, run.n
-        pid = run.ids[0, :n]
-        out = np.full((len(SNAPSHOT_FIELDS), run.n0), np.nan)
-        for row, val in enumerate((s[ig.X, :n], s[ig.DEPTH, :n], surface(run), s[ig.U, :n])):
-            out[row, pid] = val
-        return out
-
-    blend = staticmethod(lerp_outputs)
-
-    def put(self, k: int, value: np.ndarray) -> None:
-        for row, name in enumerate(SNAPSHOT_FIELDS):
-            self.fields[name][k] = value[row]
+        return self.by_particle(run.ids[0, :n], run.n0,
+                                (s[ig.X, :n], s[ig.DEPTH, :n], surface(run), s[ig.U, :n]))
 
     def dataset(self) -> dict:
         dims = ("snapshot_time", "particle")

@@ -754,7 +754,9 @@ class ForceWriter:
 SNAPSHOT_FIELDS = ("x", "y", "depth", "eta", "u", "v")
 
 
-class SnapshotWriter2D:
+class SnapshotWriter2D(dense.ParticleRecords):
+    FIELDS = SNAPSHOT_FIELDS
+
     def __init__(self, run: Run2D, times: list[float]):
         self.times = sorted(times)
         shape = (len(self.times), run.n0)
@@ -763,18 +765,9 @@ class SnapshotWriter2D:
     def sample(self, run: Run2D) -> np.ndarray:
         """rows x, y, depth, eta, u, v by original particle index (NaN: left the domain)."""
         s, n = run.state, run.n
-        pid = run.ids[0, :n]
-        out = np.full((len(SNAPSHOT_FIELDS), run.n0), np.nan)
-        for row, val in enumerate((s[ig.X, :n], s[ig.Y, :n], s[ig.DEPTH, :n], surface(run),
-                                   s[ig.U, :n], s[ig.V, :n])):
-            out[row, pid] = val
-        return out
-
-    blend = staticmethod(lerp_outputs)
-
-    def put(self, k: int, value: np.ndarray) -> None:
-        for row, name in enumerate(SNAPSHOT_FIELDS):
-            self.fields[name][k] = value[row]
+        return self.by_particle(run.ids[0, :n], run.n0,
+                                (s[ig.X, :n], s[ig.Y, :n], s[ig.DEPTH, :n], surface(run),
+                                 s[ig.U, :n], s[ig.V, :n]))
 
     def dataset(self) -> dict:
         dims = ("snapshot_time", "particle")

@@ -36,6 +36,28 @@ def lerp_outputs(a, b, w):
     return np.where(both, mixed, a if w < 0.5 else b)
 
 
+class ParticleRecords:
+    """blend / put of a snapshot writer (1D and 2D): its ``fields`` (name -> array over
+    (snapshot, original particle index)) in the order of its ``FIELDS``; ``by_particle`` lays
+    a state's columns out for ``sample``."""
+
+    FIELDS: tuple = ()
+    blend = staticmethod(lerp_outputs)
+
+    @staticmethod
+    def by_particle(pid, n0: int, columns) -> np.ndarray:
+        """rows of ``columns`` (each over the particles in hand, original indices ``pid``) by
+        original particle index, NaN for a particle that left the domain."""
+        out = np.full((len(columns), n0), np.nan)
+        for row, val in enumerate(columns):
+            out[row, pid] = val
+        return out
+
+    def put(self, k: int, value: np.ndarray) -> None:
+        for row, name in enumerate(self.FIELDS):
+            self.fields[name][k] = value[row]
+
+
 SNAPSHOTS = "snapshots"  # the observer recorded at snapshot times (the others at output times)
 
 
