@@ -37,7 +37,8 @@ SQUARE_LATTICE_STABLE = {
 #   1.0 %), and wendland 0.96, the cheap stable choice, is less so (1.9 %; 3.0 / 2.4 / 1.4 %).
 #   On the conical island it gets the run-up on the island's lee (90 deg, where the wrapped
 #   wave meets itself, the lab's highest) within 4 %, where both wendland choices are 30-36 %
-#   low; all three are 15-28 % high on the side facing the wave (270 deg). It costs 1.7-1.9x wendland 1.3's loop time (2.0-2.2x its CPU time).
+#   low; all three are 15-28 % high on the side facing the wave (270 deg). It costs 1.7-1.9x
+#   wendland 1.3's loop time (2.0-2.2x its CPU time).
 # The lab comparisons moved with the choice and were seen before it was made (README,
 # "Kernel and lattice"): they are not what it rests on.
 CASE_KERNEL_2D = ("quintic", 1.25)

@@ -729,7 +729,7 @@ class ForceWriter:
         """The impulse at t_a + w (t_b - t_a), the step's trapezoid rule cut there: the
         integral of the force interpolated linearly over the step (whose full trapezoid is
         b's impulse: the interval means add up to the impulse exactly)."""
-        (ta, ia, fa), (tb, ib, fb) = a, b
+        (ta, ia, fa), (tb, _, fb) = a, b
         tau = w * (tb - ta)
         f = fa + w * (fb - fa)
         return ta + tau, ia + 0.5 * tau * (fa + f), f
