@@ -153,3 +153,55 @@ def test_frozen_worker_loses_its_lease_and_the_job_moves(tmp_path):
         if victim is not None:
             os.kill(victim, signal.SIGCONT)
         srv.stop()
+
+
+def test_watchdog_kills_a_stopped_worker_that_holds_the_index_lock(tmp_path):
+    """A process of the pool stopped inside a write transaction of the SQLite index (here one
+    that takes the write lock and SIGSTOPs itself, so that it is caught there every time)
+    blocks every writer. After a lease the watchdog kills it, the lock is released, and the
+    supervisor counts the death. (One stopped between two writes is left alone:
+    test_frozen_worker_loses_its_lease_and_the_job_moves, restarts 0.)"""
+    import subprocess
+    import sys
+
+    from service.index import Index
+    from service.pool import LocalPool, index_write_blocked, process_state
+    from service.queue import Queue
+    from service.settings import Settings
+
+    settings = Settings(data_dir=str(tmp_path / "store"), lease_s=1.0, workers=1)
+    index = Index(settings.index_url)
+    db = index.engine.url.database
+    holder = subprocess.Popen(
+        [sys.executable, "-c",
+         "import os, signal, sqlite3, sys\n"
+         "c = sqlite3.connect(sys.argv[1]); c.execute('BEGIN IMMEDIATE')\n"
+         "print('locked', flush=True); os.kill(os.getpid(), signal.SIGSTOP)", db],
+        stdout=subprocess.PIPE)
+    pool = LocalPool(settings, Queue(index.engine, settings.lease_s), n=0)
+    try:
+        assert holder.stdout.readline() == b"locked\n"
+        deadline = time.monotonic() + 10
+        while process_state(holder.pid) != "T" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert process_state(holder.pid) == "T"
+        assert index_write_blocked(index.engine, 0.2)
+        pool.start()
+        with pool._lock:
+            pool.procs.append(holder)  # one of the pool's workers, as far as it can tell
+            pool.started[holder.pid] = time.monotonic()
+        t0 = time.monotonic()
+        holder.wait(timeout=15)
+        waited = time.monotonic() - t0
+        assert holder.returncode == -signal.SIGKILL
+        assert waited > settings.lease_s - 0.3  # not before its lease ran out
+        assert not index_write_blocked(index.engine, 0.2)
+        deadline = time.monotonic() + 10
+        while pool.restarts < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)  # the supervisor saw the death and replaced the process
+        assert pool.restarts == 1
+    finally:
+        if holder.poll() is None:
+            holder.kill()
+        pool.stop()
+        index.engine.dispose()
