@@ -140,8 +140,11 @@ def test_random_valid_scenarios_keep_the_invariants_or_stop_cleanly(sc, tmp_path
     # correction and 1.8 J without it.
     # Water that leaves through an open end takes its (negative, below z = 0) potential energy
     # with it, which raises the total: such runs are exempt too (found by the nightly profile).
+    # And the bound needs MIN_PARTICLES columns in the state the run starts from, not only in
+    # the layout: settling still water with an open end can drain the lake first (found by the
+    # nightly profile in session 11: 4 columns left in a 6 cm pool, energy +3 %).
     if (not sc.get("landslides") and not sc["numerics"]["gradient_correction"]
-            and a["mass_outflow_kg"] == 0.0):
+            and a["mass_outflow_kg"] == 0.0 and n >= MIN_PARTICLES):
         e = ds["energy"].values
         scale = abs(a["energy_initial_J"]) + a["mass_initial_kg"] * 9.81 * 1.0
         assert np.nanmax(e) - e[0] <= 1e-3 * scale
@@ -262,6 +265,32 @@ def test_a_dry_scenario_is_an_error_before_the_run(tmp_path, capsys):
     path.write_text(json.dumps(dry))
     assert main(["run", str(path), "-o", str(tmp_path / "r.nc")]) == 2
     assert "water" in capsys.readouterr().err
+
+
+def test_the_depth_cap_is_taken_only_where_it_holds():
+    """Found by the nightly profile (session 11): a still lake ending on a beach in a 2 m basin
+    (its h capped at the basin's length, tews.setup.domain_h_cap), 30 equal-volume columns,
+    no viscosity. The shoreline column's first Newton iterate passed the cap, and the 1D solve
+    accepted the capped depth (0.106 m) although that depth asks for an h below the cap (its
+    own root is 0.102 m, h 0.43 m against the cap's 0.67 m): the test for a consistent cap was
+    the wrong way round (the 2D solve had it right). At the next step the column left the cap,
+    and the energy jumped by 7.8 J (0.84 % of |E0|) and stayed. Now no column is capped at t =
+    0 and the energy holds to 1e-8 of |E0|."""
+    from tews.simulation import simulate
+
+    sc = {"name": "random", "domain": {"x": [0.0, 2.0]},
+          "bed": {"kind": "points", "x": [0.0, 0.25, 0.375, 1.5, 1.75, 1.875, 2.0],
+                  "z": [-1.0, -0.5, -0.25, 0.0, 0.0, 0.0, 0.0]},
+          "water": {"level": 0.0, "regions": [{"x": [0.0, 0.4], "level": 0.0}]},
+          "walls": {"x_min": "wall", "x_max": "wall"},
+          "physics": {"viscosity": {"alpha": 0.0, "epsilon": 0.01}, "manning": 0.0},
+          "numerics": {"spacing": 0.05, "kernel": "quintic", "h_factor": 1.0, "cfl": 0.25,
+                       "volumes": "equal", "gradient_correction": False},
+          "duration": 0.5, "outputs": {"gauges": [{"name": "g", "x": 1.0}]}}
+    ds, run = simulate(sc)
+    e = ds["energy"].values
+    assert np.nanmax(e) - e[0] <= 1e-7 * abs(e[0])  # measured 9e-9; 8.4e-3 before the fix
+    assert ds.attrs["newton_failures"] == 0
 
 
 def test_no_energy_gain_on_an_8_to_1_bed():

@@ -21,6 +21,16 @@ initial depth; below that its depth is the kernel average over a fixed window of
 particle's own (it reads its neighbours'), which only matters for films 100x thinner than they
 started (run-up tongues); the variational form stays exact (h constant is a valid Lagrangian).
 
+The cap is taken only where it holds: the depth summed at h_max must still ask for an h at or
+above it (h_const / d >= h_max), else the iteration goes on below the cap, where the particle's
+own root is. Until session 11 the 1D test was the wrong way round (the 2D solve had it right):
+a column whose iterate passed the cap on its way to a root below it kept the capped depth, and
+a film truly at the cap never converged (it was held instead). Found by the nightly property
+test: a shoreline column in a 2 m basin (cap 0.67 m, the basin's length) took 0.106 m at the cap
+instead of its root 0.102 m at h = 0.43 m, left the cap at the next step, and the energy jumped
+by 0.84 % (tests/tews/test_stability_properties.py::test_the_depth_cap_is_taken_only_where_it_
+holds). No validation or hard-case figure moved with the fix.
+
 Degenerate roots, the rule that keeps thin films stable (``bound`` = 2, "held"):
 the depth equation F(d) = 0 need not have a root near the particle's previous depth. When a
 particle i overlaps a heavier neighbour j (r_ij << h_i, V_j > (1/f0 - 1) V_i with f0 =
@@ -201,7 +211,9 @@ def depth_solve_1d(kind, ext_x, ext_vol, total, offset, n, h_const, h_max, depth
             if capped:
                 d = sw
                 fp = 1.0
-                converged = hi >= h_const[i] / d
+                # the cap holds if the depth it gives still asks for an h at or above it; if not,
+                # the next iterate is uncapped (the particle's own root lies below the cap)
+                converged = h_const[i] / d >= hi
                 if converged:
                     break
                 continue
