@@ -242,9 +242,12 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
     spacing 0.05 m). Damped steps (v <- (1 - damping) v after each step) with the bed frozen at
     t = 0 (slides held at their start) remove them; then t, the step count and the velocities are
     reset. Only for scenarios whose water starts as one still level (``is_still_water``): a dam
-    break or an initial wave is not an equilibrium to settle into. Records what it did.
+    break or an initial wave is not an equilibrium to settle into. Records what it did, and
+    what left through an open end meanwhile (``settle_outflow_kg``, warned: still water drains
+    through an `open` end, which only lets water out, so the run starts from what is left).
     """
     t0 = time.perf_counter()
+    volume0 = float(run.state[ig.VOL, :run.n].sum())
     slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
     run.config[ig.C_DAMP] = damping
     g = run.config[ig.C_G]
@@ -274,7 +277,19 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
     # what the run starts from: settled to 1e-7 sqrt(g d_max), or stopped at the step cap with
     # the speed it had then (the velocities are zeroed either way)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
-            "settle_converged": bool(speed < 1e-7 * speed_scale), "settle_final_speed": speed}
+            "settle_converged": bool(speed < 1e-7 * speed_scale), "settle_final_speed": speed,
+            "settle_outflow_kg": settle_outflow(volume0, float(run.state[ig.VOL, :run.n].sum()))}
+
+
+def settle_outflow(volume0: float, volume1: float) -> float:
+    """The mass that left while settling (1D and 2D), warned about when there is any."""
+    lost = max(volume0 - volume1, 0.0)
+    if lost > 1e-12 * volume0:
+        warnings.warn(f"settling the still water lost {RHO * lost:.4g} kg "
+                      f"({100 * lost / volume0:.3g} % of it) through an open end before t = 0: "
+                      "an open end only lets water out, and the run starts from what is left "
+                      "(the result's settle_outflow_kg)", RuntimeWarning, stacklevel=3)
+    return RHO * lost
 
 
 def _update_slide_buf(run: Run1D) -> None:
@@ -712,6 +727,7 @@ def _result(lp: _Loop, compile_seconds: float = 0.0):
         "settle_time_s": float(settled["settle_time_s"]),
         "settle_converged": int(settled.get("settle_converged", True)),
         "settle_final_speed_m_s": float(settled.get("settle_final_speed", 0.0)),
+        "settle_outflow_kg": float(settled.get("settle_outflow_kg", 0.0)),
         "newton_failures": int(stats[ig.S_NEWTON_FAIL]),
         "newton_mean_iterations": float(stats[ig.S_NEWTON_IT] / max(stats[ig.S_DEPTH_SOLVES], 1)),
         "depth_solves": int(stats[ig.S_DEPTH_SOLVES]),

@@ -72,7 +72,7 @@ from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
 from tews.setup2d import layout_2d
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
-                             wet_threshold)
+                             settle_outflow, wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state
 from tews.sources.landslide2d import add_slide_rises_2d, pack_slides_y, slide_nodes_2d
 
@@ -389,6 +389,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
                 "settle_final_speed": 0.0, "settle_final_acceleration": 0.0,
                 "settle_converged": True, "settle_failure": ""}
     laid = run.state[:, :run.n].copy(), run.ids[:, :run.n].copy(), run.n
+    volume0 = float(run.state[ig.VOL, :run.n].sum())
     slides, run.slides = run.slides, held_slides(run.slides, run.motion_t)
     if method == "fire":
         run.config[ig.C_FIRE] = alpha
@@ -452,7 +453,8 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
             "settle_final_speed": speed, "settle_final_acceleration": acc,
-            "settle_converged": converged, "settle_failure": failure}
+            "settle_converged": converged, "settle_failure": failure,
+            "settle_outflow_kg": settle_outflow(volume0, float(run.state[ig.VOL, :run.n].sum()))}
 
 
 def rest_drift(run: Run2D, t_end: float, every: float = 1.0) -> tuple[float, float]:
@@ -968,6 +970,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "settle_converged": int(settled.get("settle_converged", True)),
         "settle_final_speed_m_s": float(settled.get("settle_final_speed", 0.0)),
         "settle_failure": str(settled.get("settle_failure", "")),
+        "settle_outflow_kg": float(settled.get("settle_outflow_kg", 0.0)),
         "wall_reflections": int(stats[ig.S_REFLECT]),
         "structure_reflections": int(stats[ig.S_STRUCT_REFLECT]),
         "newton_failures": int(stats[ig.S_NEWTON_FAIL]),

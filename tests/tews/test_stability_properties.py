@@ -293,6 +293,38 @@ def test_the_depth_cap_is_taken_only_where_it_holds():
     assert ds.attrs["newton_failures"] == 0
 
 
+def test_a_lake_drained_by_settling_says_so():
+    """Found by the nightly profile (session 11): still water behind an open end drains out of
+    it while the run settles it before t = 0 (an open end only lets water out), here all but a
+    6 cm pool of 4 columns. The run goes on from what is left, and now says what left: a
+    RuntimeWarning and the result's settle_outflow_kg."""
+    from tews.simulation import RHO, simulate
+
+    sc = {"name": "random", "domain": {"x": [0.0, 2.0]},
+          "bed": {"kind": "points", "x": [0.0, 0.25, 0.5, 1.0, 1.5, 1.9375, 2.0],
+                  "z": [-1.0, -0.5, 0.0, 0.0, 0.0, 0.0, -0.125]},
+          "water": {"level": 0.0}, "walls": {"x_min": "open", "x_max": "wall"},
+          "physics": {"viscosity": {"alpha": 0.0, "epsilon": 0.01}},
+          "numerics": {"spacing": 0.01527, "h_factor": 2.0},
+          "duration": 0.5, "outputs": {"gauges": [{"name": "g", "x": 1.0}]}}
+    with pytest.warns(RuntimeWarning, match="settling the still water lost"):
+        ds, run = simulate(sc)
+    assert run.n < MIN_PARTICLES
+    out = ds.attrs["settle_outflow_kg"]
+    assert out > 0.0
+    # what left and what is left add up to the laid water
+    from tews.setup import layout_1d
+    laid = RHO * float(layout_1d(load_scenario(sc)).volume.sum())
+    assert out + ds.attrs["mass_initial_kg"] == pytest.approx(laid, rel=1e-12)
+    # a closed basin loses nothing and says nothing
+    closed = {**sc, "walls": {"x_min": "wall", "x_max": "wall"}}
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        ds2, _ = simulate(closed)
+    assert ds2.attrs["settle_outflow_kg"] == 0.0
+
+
 def test_no_energy_gain_on_an_8_to_1_bed():
     """Found by the nightly profile: a dam break over an 8:1 bed (1 m rise over 0.125 m) without
     viscosity, spacing 0.05 m, gained 1.1 % of |E0| (20 J) in 0.5 s while the grad-h factor was
