@@ -476,7 +476,7 @@ def simulate(scenario: Scenario | dict | str, progress=None, checkpoint_every: f
     """Like run(), and also returns the final state (for profiles and tests).
 
     ``checkpoint_every`` (simulated seconds) writes a checkpoint (tews.checkpoint) at the first
-    output stop at or after each multiple (tews.checkpoint), into ``checkpoint_dir``; ``resume(path)`` carries
+    output stop at or after each multiple, into ``checkpoint_dir``; ``resume(path)`` carries
     such a run on to the same, bitwise, result. Whether or not checkpoints are asked for, a run
     that goes unstable writes its last good state as a checkpoint and names it in the
     SimulationError (``checkpoint_dir``, else $TMPDIR/tews-checkpoints).
@@ -520,10 +520,6 @@ class _Loop:
     k: int = 0  # index of the next stop
     loop_seconds: float = 0.0
     resumed_from: str = ""
-
-    @property
-    def writers(self):
-        return [w for w in (self.gauge_w, self.runup_w) if w is not None]
 
 
 def _prepare(scenario: Scenario, checkpointing: bool = False, settle_kwargs=None,
@@ -583,22 +579,6 @@ def _restore(run: Run1D, snap: tuple) -> None:
     run.stats[...] = stats
 
 
-class _EnergyObserver:
-    """The energy series as an output writer (sample / blend / put, tews.outputs.dense)."""
-
-    def __init__(self, lp: _Loop):
-        self.lp = lp
-
-    @staticmethod
-    def sample(run: Run1D) -> float:
-        return float(sum(energy(run)[1:]))
-
-    blend = staticmethod(lerp_outputs)
-
-    def put(self, k: int, value: float) -> None:
-        self.lp.energy_series[k] = value
-
-
 class _Stepper1D:
     """What tews.outputs.dense.run_stops drives in 1D (advance_1d or the sleeping loop)."""
 
@@ -652,7 +632,8 @@ def _loop(lp: _Loop, progress=None, checkpoint_every: float | None = None,
     if lp.runup_w is not None:
         observers["runup"] = lp.runup_w
     if observers:
-        observers["energy"] = _EnergyObserver(lp)
+        observers["energy"] = dense.EnergySeries(lp.energy_series,
+                                                 lambda run: sum(energy(run)[1:]))
     if lp.snap_w is not None:
         observers[dense.SNAPSHOTS] = lp.snap_w
     record_index = {float(t): k for k, t in enumerate(lp.times)}

@@ -828,7 +828,7 @@ def simulate_2d(scenario: Scenario | dict | str, progress=None,
     """Run a 2D scenario: (Dataset, final Run2D); raises SimulationError if it goes unstable.
 
     Checkpoints as in 1D (tews.checkpoint): ``checkpoint_every`` (simulated seconds) writes one
-    at the first output stop at or after each multiple (tews.checkpoint), into ``checkpoint_dir``;
+    at the first output stop at or after each multiple, into ``checkpoint_dir``;
     ``resume_2d(path)`` (or ``tews run --resume``) carries it on to the same, bitwise, result.
     A run that goes unstable writes its last good state as a checkpoint and names it in the
     SimulationError (``checkpoint_dir``, else $TMPDIR/tews-checkpoints).
@@ -1028,22 +1028,6 @@ def _restore_good(run: Run2D, good: tuple) -> None:
         getattr(run, a)[...] = arr
 
 
-class _EnergyObserver:
-    """The energy series as an output writer (sample / blend / put, as the writers above)."""
-
-    def __init__(self, lp: _Loop2D):
-        self.lp = lp
-
-    @staticmethod
-    def sample(run: Run2D) -> float:
-        return float(sum(energy(run)[1:3]))
-
-    blend = staticmethod(lerp_outputs)
-
-    def put(self, k: int, value: float) -> None:
-        self.lp.energy_series[k] = value
-
-
 def _observe(run: Run2D, observers: dict) -> dict:
     """Each observer's record of the state in hand, the bed under the columns computed once
     for all of them (Run2D.zb_held)."""
@@ -1100,7 +1084,8 @@ def _loop_2d(lp: _Loop2D, writers, snap_w, record_index, snap_index, progress=No
     on each output time)."""
     observers = {name: w for name, w in lp.writers.items() if w is not None and w in writers}
     if writers:
-        observers["energy"] = _EnergyObserver(lp)
+        observers["energy"] = dense.EnergySeries(lp.energy_series,
+                                                 lambda run: sum(energy(run)[1:3]))
     if snap_w is not None:
         observers[dense.SNAPSHOTS] = snap_w
     dense.run_stops(lp, observers, record_index, snap_index, _Stepper2D(lp, checkpoint_dir),

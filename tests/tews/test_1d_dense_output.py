@@ -14,15 +14,15 @@ import copy
 
 import numpy as np
 import pytest
-from hypothesis import assume, event, given
+from hypothesis import given
 from hypothesis import strategies as st
 
 from tews.cases import get_case
-from tews.errors import SimulationError
 from tews.scenario import load_scenario
 from tews.simulation import (GaugeWriter, RunupWriter, _accelerations, advance, build_run,
                              simulate)
 
+from same_run import assert_same_end
 from test_stability_properties import PROFILED, valid_scenarios
 
 
@@ -131,24 +131,4 @@ def test_outputs_do_not_change_the_run(sc, gauge_dt, snapshot):
     dense["outputs"]["runup"] = True
     if snapshot:
         dense["outputs"]["snapshots_at"] = [round(0.37 * sc["duration"], 6)]
-    try:
-        scenarios = [load_scenario(s) for s in (bare, dense)]
-    except ValueError:
-        assume(False)
-    ends = []
-    for scenario in scenarios:
-        try:
-            _, run = simulate(scenario)
-        except SimulationError as exc:
-            ends.append(("stopped", exc.step, exc.what))
-            continue
-        except ValueError as exc:  # no water at all in the layout
-            assume("water" not in str(exc).lower())
-            raise
-        ends.append(("ran", run.steps, run.t, run.state[:, :run.n].copy(),
-                     run.ids[0, :run.n].copy()))
-    event(ends[0][0])
-    assert ends[0][:3] == ends[1][:3]
-    if ends[0][0] == "ran":
-        np.testing.assert_array_equal(ends[0][3], ends[1][3])
-        np.testing.assert_array_equal(ends[0][4], ends[1][4])
+    assert_same_end([bare, dense], simulate)

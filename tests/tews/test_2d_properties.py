@@ -170,6 +170,8 @@ def test_outputs_do_not_change_the_run(sc, gauge_dt, snapshot):
     step."""
     import copy
 
+    from same_run import assert_same_end
+
     from tews.simulation2d import simulate_2d
 
     bare = copy.deepcopy(sc)
@@ -178,23 +180,4 @@ def test_outputs_do_not_change_the_run(sc, gauge_dt, snapshot):
     dense["outputs"]["gauge_dt"] = gauge_dt
     if snapshot:
         dense["outputs"]["snapshots_at"] = [_r(0.37 * sc["duration"])]
-    try:
-        scenarios = [load_scenario(s) for s in (bare, dense)]
-    except ValueError:
-        assume(False)
-    ends = []
-    for scenario in scenarios:
-        try:
-            _, run = simulate_2d(scenario)
-        except SimulationError as exc:
-            ends.append(("stopped", exc.step, exc.what))
-            continue
-        except ValueError as exc:  # no water at all in the layout
-            assume("water" not in str(exc).lower())
-            raise
-        ends.append(("ran", run.steps, run.t, run.state[:, :run.n].copy(), run.ids[0, :run.n].copy()))
-    event(ends[0][0])
-    assert ends[0][:3] == ends[1][:3]
-    if ends[0][0] == "ran":
-        np.testing.assert_array_equal(ends[0][3], ends[1][3])
-        np.testing.assert_array_equal(ends[0][4], ends[1][4])
+    assert_same_end([bare, dense], simulate_2d)

@@ -298,6 +298,9 @@ def test_a_lake_drained_by_settling_says_so():
     it while the run settles it before t = 0 (an open end only lets water out), here all but a
     6 cm pool of 4 columns. The run goes on from what is left, and now says what left: a
     RuntimeWarning and the result's settle_outflow_kg."""
+    import warnings
+
+    from tews.setup import layout_1d
     from tews.simulation import RHO, simulate
 
     sc = {"name": "random", "domain": {"x": [0.0, 2.0]},
@@ -313,12 +316,10 @@ def test_a_lake_drained_by_settling_says_so():
     out = ds.attrs["settle_outflow_kg"]
     assert out > 0.0
     # what left and what is left add up to the laid water
-    from tews.setup import layout_1d
     laid = RHO * float(layout_1d(load_scenario(sc)).volume.sum())
     assert out + ds.attrs["mass_initial_kg"] == pytest.approx(laid, rel=1e-12)
     # a closed basin loses nothing and says nothing
     closed = {**sc, "walls": {"x_min": "wall", "x_max": "wall"}}
-    import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         ds2, _ = simulate(closed)

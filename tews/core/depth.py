@@ -72,9 +72,10 @@ bore-on-beach-2d, ritter-2d, the radial dam break and the conical island at 0.1 
 
 Effect on accuracy: none where F' >= 0.1 (the
 bulk has F' ~ 1, contact fronts of Stoker 0.18-0.5: never held there, Stoker L1 unchanged at
-0.310 %); on synolakis-breaking 122 of 6.6 million depth solves are held, the run completes,
-energy falls by 1.8 % (viscosity), the fastest particle moves at 4.6 m/s (the bore's
-u + 2 sqrt(g d) bound is about 6 m/s) and the run-up is R/d = 0.97 (lab 0.54; frictionless
+0.310 %); on synolakis-breaking 388 of 6.6 million depth solves are held (122 before the spike
+test and dense output), the run completes, energy falls by 1.8 % (viscosity), the fastest
+particle moves at 4.6 m/s (the bore's u + 2 sqrt(g d) bound is about 6 m/s) and the run-up is
+R/d = 0.96 (lab 0.54; frictionless
 NSWE run-up of a collapsing bore is ballistic, U^2 / 2g).
 
 An earlier bound on the grad-h factor (alpha >= 0.5, introduced when zhou-teng shot a film

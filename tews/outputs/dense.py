@@ -58,6 +58,22 @@ class ParticleRecords:
             self.fields[name][k] = value[row]
 
 
+class EnergySeries:
+    """The energy series (kinetic + potential at each output time) as an observer, 1D and 2D:
+    ``total(run)`` is the dimension's energy of the state in hand, ``series`` the output array."""
+
+    blend = staticmethod(lerp_outputs)
+
+    def __init__(self, series: np.ndarray, total):
+        self.series, self.total = series, total
+
+    def sample(self, run) -> float:
+        return float(self.total(run))
+
+    def put(self, k: int, value: float) -> None:
+        self.series[k] = value
+
+
 SNAPSHOTS = "snapshots"  # the observer recorded at snapshot times (the others at output times)
 
 
