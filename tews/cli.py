@@ -138,6 +138,25 @@ def summarize(ds, path=None) -> dict:
         out["runup_m"] = {str(name): {"max": _finite(ds["max_runup"].values[k]),
                                       "min": _finite(ds["min_runup"].values[k])}
                           for k, name in enumerate(ds["transect"].values)}
+    if "force_x" in ds:  # 2D structures: the largest force of the water on each
+        t = ds["time"].values
+        forces = {}
+        for k, name in enumerate(ds["structure"].values):
+            fx, fy = ds["force_x"].values[k], ds["force_y"].values[k]
+            size = np.hypot(fx, fy)
+            i = int(np.nanargmax(size)) if np.isfinite(size).any() else None
+            forces[str(name)] = ({"peak_n": None} if i is None else
+                                 {"peak_n": float(size[i]), "t_peak_s": float(t[i]),
+                                  "fx_n": float(fx[i]), "fy_n": float(fy[i])})
+        out["forces"] = forces
+    if "max_eta" in ds:  # 2D maxima grid: its highest surface and where
+        grid = ds["max_eta"].values
+        if np.isfinite(grid).any():
+            j, i = np.unravel_index(int(np.nanargmax(grid)), grid.shape)
+            out["max_eta"] = {"value_m": float(grid[j, i]), "x_m": float(ds["x"].values[i]),
+                              "y_m": float(ds["y"].values[j])}
+        else:
+            out["max_eta"] = {"value_m": None}
     if "eta" in ds:
         gauges = []
         t = ds["time"].values
@@ -176,6 +195,17 @@ def format_summary(s: dict) -> str:
     for name, r in s.get("runup_m", {}).items():
         fmt = (lambda v: "dry" if v is None else f"{v:.4g} m")
         lines.append(f"  transect {name}: run-up max {fmt(r['max'])}, run-down {fmt(r['min'])}")
+    for name, f in s.get("forces", {}).items():
+        if f["peak_n"] is None:
+            lines.append(f"  structure {name}: no force recorded")
+        else:
+            lines.append(f"  structure {name}: peak force {f['peak_n']:.4g} N at {f['t_peak_s']:.3g} s "
+                         f"(F_x {f['fx_n']:+.4g} N, F_y {f['fy_n']:+.4g} N; interval means)")
+    if "max_eta" in s:
+        m = s["max_eta"]
+        lines.append("  maxima grid: never wet" if m["value_m"] is None else
+                     f"  maxima grid: highest surface {m['value_m']:+.4g} m at x = {m['x_m']:.4g}, "
+                     f"y = {m['y_m']:.4g} m")
     for g in s.get("gauges", []):
         if g["peak_m"] is None:
             lines.append(f"  gauge {g['name']}: dry")

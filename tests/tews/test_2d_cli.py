@@ -1,11 +1,14 @@
-"""`tews run` on a 2D scenario with run-up transects: the summary names every transect (a 2D
-result has one run-up per transect, where 1D has one shoreline). A real subprocess and file."""
+"""`tews run` on a 2D scenario with run-up transects, a structure and a maxima grid: the
+summary names every transect (a 2D result has one run-up per transect, where 1D has one
+shoreline), each structure's peak force and the grid's highest surface, as the result file
+has them. A real subprocess and file."""
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
 
+import numpy as np
 import xarray as xr
 
 SCENARIO = {
@@ -17,7 +20,9 @@ SCENARIO = {
     "duration": 0.05,
     "outputs": {"gauge_dt": 0.01,
                 "transects": [{"name": "T1", "x": [0.2, 0.9], "y": [0.25, 0.25]},
-                              {"name": "T2", "x": [0.2, 0.9], "y": [0.1, 0.1]}]},
+                              {"name": "T2", "x": [0.2, 0.9], "y": [0.1, 0.1]}],
+                "maxima": {"x": [0.0, 1.0], "y": [0.0, 0.5], "spacing": 0.05}},
+    "structures": [{"name": "block", "kind": "box", "x": [0.8, 0.9], "y": [0.2, 0.3]}],
 }
 
 
@@ -31,3 +36,11 @@ def test_run_2d_with_transects_summarises_each(tmp_path):
     assert "transect T1: run-up max" in r.stdout and "transect T2: run-up max" in r.stdout
     with xr.open_dataset(out) as ds:
         assert ds["max_runup"].dims == ("transect",) and ds.sizes["transect"] == 2
+        fx, fy = ds["force_x"].values[0], ds["force_y"].values[0]
+        k = int(np.argmax(np.hypot(fx, fy)))
+        peak, t_peak = float(np.hypot(fx, fy)[k]), float(ds["time"].values[k])
+        grid = ds["max_eta"].values
+        highest = float(np.nanmax(grid))
+    assert peak > 0.0 and fx[k] < 0.0  # the deeper seaward face pushes the block up the slope
+    assert f"structure block: peak force {peak:.4g} N at {t_peak:.3g} s" in r.stdout, r.stdout
+    assert f"maxima grid: highest surface {highest:+.4g} m" in r.stdout, r.stdout
