@@ -98,6 +98,8 @@ def public(row, include_scenario: bool = False) -> dict:
             "n_steps": m["n_steps"],
             "gauges": summary.get("gauges", []),
             "structures": summary.get("structures"),
+            "transects": summary.get("transects"),  # 2D: run-up along each
+            "max_eta_grid_peak": summary.get("max_eta_grid_peak"),  # 2D maxima grid
             "file_size": m["file_size"],
         }
     out["estimate"] = estimate_view(m)

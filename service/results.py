@@ -85,8 +85,18 @@ def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0
         out["tews_version"] = str(attrs["tews_version"])
     if "lattice_stable" in attrs:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(attrs["lattice_stable"])
-    for key in ("max_runup", "min_runup"):
-        out[key] = _f(ds[key].values) if key in ds else None
+    for key, pick in (("max_runup", np.nanmax), ("min_runup", np.nanmin)):
+        if key not in ds:
+            out[key] = None
+        elif ds[key].ndim == 0:  # 1D: one shoreline
+            out[key] = _f(ds[key].values)
+        else:  # 2D: one per transect; the scalar is the extreme over them (the index column)
+            values = ds[key].values
+            out[key] = _f(pick(values)) if np.isfinite(values).any() else None
+    if "transect" in ds.coords and "max_runup" in ds:
+        out["transects"] = [{"name": name, "max_runup": _f(ds["max_runup"].values[i]),
+                             "min_runup": _f(ds["min_runup"].values[i])}
+                            for i, name in enumerate(_labels(ds["transect"].values))]
     gauges = []
     if "eta" in ds and "gauge" in ds.coords:
         time = ds["time"].values
@@ -169,11 +179,30 @@ def gauges_json(ds, names: list[str] | None = None, max_points: int | None = Non
 
 
 def runup_json(ds, max_points: int | None = None) -> dict | None:
-    """{"units", "time", "shoreline_x", "runup", "max_runup", "min_runup"}; None if not recorded."""
+    """{"units", "time", "shoreline_x", "runup", "max_runup", "min_runup"}; None if not recorded.
+
+    2D (run-up along transects): {"units", "time", "transects": [{"name", "shoreline_x",
+    "shoreline_y", "runup", "max_runup", "min_runup"}], "max_runup", "min_runup"}, the last two
+    the extremes over every transect (null where a transect was never wet)."""
     if "runup" not in ds and "shoreline_x" not in ds:
         return None
     time = ds["time"].values
     stride = _stride(time.size, max_points)
+    if "transect" in ds.coords:
+        out = {"units": {k: UNITS[k] for k in ("time", "shoreline_x", "runup")},
+               "time": _series(time, stride), "transects": []}
+        out["units"]["shoreline_y"] = "m"
+        for i, name in enumerate(_labels(ds["transect"].values)):
+            item = {"name": name}
+            for var in ("shoreline_x", "shoreline_y", "runup"):
+                if var in ds:
+                    item[var] = _series(ds[var].transpose("transect", "time").values[i], stride)
+            for var in ("max_runup", "min_runup"):
+                item[var] = _f(ds[var].values[i]) if var in ds else None
+            out["transects"].append(item)
+        top = summarize(ds)
+        out["max_runup"], out["min_runup"] = top["max_runup"], top["min_runup"]
+        return out
     out = {"units": {k: UNITS[k] for k in ("time", "shoreline_x", "runup")},
            "time": _series(time, stride)}
     for var in ("shoreline_x", "runup"):

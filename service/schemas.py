@@ -79,6 +79,11 @@ class Results(BaseModel):
     n_steps: int | None = None
     gauges: list[GaugeSummary] = []
     structures: list[dict[str, Any]] | None = None
+    transects: list[dict[str, Any]] | None = Field(
+        None, description="2D: each transect's name, max_runup and min_runup (m); max_runup and "
+                          "min_runup above are the extremes over them")
+    max_eta_grid_peak: float | None = Field(None, description="2D: the maxima grid's highest "
+                                                               "surface (m)")
     file_size: int | None = None
 
 

@@ -106,7 +106,8 @@ def _finite(v):
 
 
 def summarize(ds, path=None) -> dict:
-    """Headline figures of a result: the same dict the service stores."""
+    """Headline figures of a result, as `tews run` prints them (the service stores its own,
+    service.results.summarize)."""
     import numpy as np
 
     a = ds.attrs
@@ -153,10 +154,10 @@ def summarize(ds, path=None) -> dict:
         grid = ds["max_eta"].values
         if np.isfinite(grid).any():
             j, i = np.unravel_index(int(np.nanargmax(grid)), grid.shape)
-            out["max_eta"] = {"value_m": float(grid[j, i]), "x_m": float(ds["x"].values[i]),
+            out["max_eta_grid"] = {"value_m": float(grid[j, i]), "x_m": float(ds["x"].values[i]),
                               "y_m": float(ds["y"].values[j])}
         else:
-            out["max_eta"] = {"value_m": None}
+            out["max_eta_grid"] = {"value_m": None}
     if "eta" in ds:
         gauges = []
         t = ds["time"].values
@@ -201,8 +202,8 @@ def format_summary(s: dict) -> str:
         else:
             lines.append(f"  structure {name}: peak force {f['peak_n']:.4g} N at {f['t_peak_s']:.3g} s "
                          f"(F_x {f['fx_n']:+.4g} N, F_y {f['fy_n']:+.4g} N; interval means)")
-    if "max_eta" in s:
-        m = s["max_eta"]
+    if "max_eta_grid" in s:
+        m = s["max_eta_grid"]
         lines.append("  maxima grid: never wet" if m["value_m"] is None else
                      f"  maxima grid: highest surface {m['value_m']:+.4g} m at x = {m['x_m']:.4g}, "
                      f"y = {m['y_m']:.4g} m")

@@ -76,6 +76,66 @@ def test_submit_poll_fetch_matches_tews_run(server, tmp_path):
     assert canonical["name"] == scenario["name"] and canonical["numerics"]["kernel"]
 
 
+BEACH_2D = {  # a surge from the deep end (x = 1.2) up a 10 degree beach (the bed rises to -x)
+    "name": "beach-2d", "dim": 2,
+    "domain": {"x": [0.0, 1.2], "y": [0.0, 0.4]},
+    "bed": {"kind": "slope", "x0": 0.5, "z0": 0.0, "slope_deg": 10.0, "z_min": -0.1},
+    "water": {"level": 0.0, "regions": [{"x": [1.0, 1.2], "y": [0.0, 0.4], "level": 0.05}]},
+    "numerics": {"spacing": 0.04},
+    "structures": [{"name": "block", "kind": "box", "x": [0.75, 0.83], "y": [0.16, 0.24]}],
+    "duration": 0.6,
+    "outputs": {"gauge_dt": 0.02, "gauges": [{"name": "G1", "x": 0.9, "y": 0.1}],
+                "transects": [{"name": "T1", "x": [1.1, 0.1], "y": [0.1, 0.1]},
+                              {"name": "T2", "x": [1.1, 0.1], "y": [0.3, 0.3]}],
+                "maxima": {"x": [0.0, 1.2], "y": [0.0, 0.4], "spacing": 0.1}},
+}
+
+
+def _values(series):
+    return np.array([np.nan if v is None else v for v in series], dtype=float)
+
+
+def test_2d_result_through_the_service(server, tmp_path):
+    """A 2D scene with a structure, two run-up transects, a gauge and a maxima grid: the job
+    finishes, and every dashboard JSON (gauges with v, run-up per transect, forces, maxima)
+    is the result file's, null where the file has NaN. (The service's summary used to take a
+    2D result's per-transect run-up for a scalar and failed the job.)"""
+    sub = server.submit(BEACH_2D)
+    st = server.wait(sub["id"], timeout=300)
+    assert st["status"] == "done", st
+    r = server.client.get(f"/v1/scenarios/{sub['id']}/result.nc")
+    assert r.status_code == 200
+    path = tmp_path / "served.nc"
+    path.write_bytes(r.content)
+    base = f"/v1/scenarios/{sub['id']}"
+    with xr.open_dataset(path) as ds:
+        gauges = server.client.get(f"{base}/gauges").json()
+        (g1,) = gauges["gauges"]
+        assert gauges["units"]["v"] == "m/s" and g1["y"] == 0.1
+        for var in ("eta", "depth", "u", "v"):
+            np.testing.assert_allclose(_values(g1[var]), ds[var].values[0], equal_nan=True)
+        runup = server.client.get(f"{base}/runup").json()
+        assert [t["name"] for t in runup["transects"]] == ["T1", "T2"]
+        for i, t in enumerate(runup["transects"]):
+            for var in ("runup", "shoreline_x", "shoreline_y"):
+                np.testing.assert_allclose(_values(t[var]), ds[var].values[i], equal_nan=True)
+            assert t["max_runup"] == float(ds["max_runup"].values[i])
+        highest = float(np.nanmax(ds["max_runup"].values))
+        assert runup["max_runup"] == highest == st["results"]["max_runup"]
+        assert [t["max_runup"] for t in st["results"]["transects"]] == list(ds["max_runup"].values), st
+        forces = server.client.get(f"{base}/forces").json()
+        (block,) = forces["structures"]
+        assert block["name"] == "block" and forces["units"]["force_x"] == "N"
+        np.testing.assert_allclose(block["force_x"], ds["force_x"].values[0])
+        assert np.abs(block["force_x"]).max() > 0.0  # the surge reaches the block
+        maxima = server.client.get(f"{base}/maxima").json()
+        grid = maxima["max_eta_grid"]
+        assert len(grid["values"]) == ds.sizes["y"] and len(grid["values"][0]) == ds.sizes["x"]
+        np.testing.assert_allclose(np.array([_values(row) for row in grid["values"]]),
+                                   ds["max_eta"].values, equal_nan=True)
+        assert maxima["structures"][0]["max_abs_force_x"] == float(np.abs(ds["force_x"]).max())
+
+
 def test_same_scenario_twice_one_id_one_run(server):
     a = server.submit(tiny("dedupe"))
     b = server.submit(tiny("dedupe"))
