@@ -114,6 +114,35 @@ def _zone_of(scenario: Scenario, x, y) -> np.ndarray:
     return zone
 
 
+FACE_OFFSET_TOLERANCE = 0.05  # spacings: a face farther than this off the lattice is reported
+
+
+def structure_face_offset(scenario: Scenario, parts: Particles2D) -> float:
+    """The largest offset, in lattice spacings, of a structure's face from where a wall's
+    first row would stand: |delta / s - 1/2| over the columns beside each face in its first
+    row (delta their distance to the face, s their spacing); 0 without structures.
+
+    A box's mirror images (tews.boundaries.structures.add_structure_images) hold still water
+    at rest when the first row stands half a spacing off each face, as at a wall: a face on
+    the lattice's cell edges (x_min + k spacing). Off them the first row stands anywhere from
+    a quarter to 1.25 spacings off, the columns there and their mirrors are too close or too
+    far apart, and still water beside the face starts out of balance (measured: 0.1 m round a
+    0.2 x 0.15 m box 0.4-0.6 spacings off the lattice, spacing 0.025 m: 0.31 m/s within 0.5 s,
+    against 6e-5 m/s over 2 s with the faces on the cell edges). tews.simulation2d warns.
+    """
+    worst = 0.0
+    x, y, sp = parts.x, parts.y, parts.spacing
+    for st in scenario.structures:
+        (x0, x1), (y0, y1) = st.x, st.y
+        in_y = (y > y0) & (y < y1)
+        in_x = (x > x0) & (x < x1)
+        for dist, band in ((x0 - x, in_y), (x - x1, in_y), (y0 - y, in_x), (y - y1, in_x)):
+            row = band & (dist > 0.0) & (dist < 1.25 * sp)
+            if row.any():
+                worst = max(worst, float(np.max(np.abs(dist[row] / sp[row] - 0.5))))
+    return worst
+
+
 def _outside_structures(scenario: Scenario, x, y, margin: float = 0.0) -> np.ndarray:
     """False for points inside a structure's box grown by ``margin`` on every side.
 

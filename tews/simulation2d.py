@@ -70,7 +70,7 @@ from tews.outputs.dense import lerp_outputs
 from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
-from tews.setup2d import layout_2d
+from tews.setup2d import FACE_OFFSET_TOLERANCE, layout_2d, structure_face_offset
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              settle_outflow, wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state
@@ -183,7 +183,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
         spacing = float(np.min(parts.spacing))
         boxes, bp = pack_structures(scenario, spacing)
     else:
-        boxes, bp = np.zeros((0, 4)), np.zeros((0, 6))
+        boxes, bp = np.zeros((0, 5)), np.zeros((0, 6))
     ns = boxes.shape[0]
     cap = int(1.6 * n) + 64
     stats = np.zeros(ig.N_STATS)
@@ -195,7 +195,8 @@ def build_run_2d(scenario: Scenario) -> Run2D:
                  transect_lines(scenario), np.zeros(n, dtype=np.int64),
                  np.full((len(scenario.outputs.transects), 2), np.nan), n0=n,
                  d_wet=wet_threshold(float(parts.depth0.max())),
-                 extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0])})
+                 extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0]),
+                        "structure_face_offset": structure_face_offset(scenario, parts)})
 
 
 def transect_lines(scenario: Scenario) -> np.ndarray:
@@ -866,6 +867,14 @@ def warn_lattice(scenario: Scenario) -> None:
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
          checkpoint_every: float | None = None, checkpoint_dir=None, resume_from=None):
     run = build_run_2d(scenario)
+    offset = run.extra["structure_face_offset"]
+    if offset > FACE_OFFSET_TOLERANCE:
+        warnings.warn(f"structures: a face lies {offset:.2f} spacings off where a wall's first "
+                      "row of water would stand (half a spacing): still water beside it starts "
+                      "out of balance and moves (0.31 m/s in 0.1 m of water at 0.6 spacings, "
+                      "docs/scenario.md); put the faces on the lattice's cell edges, "
+                      "x_min + k spacing (the result records structure_face_offset)",
+                      RuntimeWarning, stacklevel=3)
     settled = {"settle_steps": 0, "settle_time_s": 0.0}
     if resume_from is None:  # on resume the checkpoint has the accelerations, force, stats
         accelerations(run)
@@ -954,6 +963,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "effects_ran": ",".join(k for k, v in scenario.effects.items() if v),
         "kernel": scenario.numerics.kernel,
         "h_factor": float(scenario.numerics.h_factor),
+        "structure_face_offset": float(run.extra["structure_face_offset"]),
         "lattice_stable": int(square_lattice_stable(scenario.numerics.kernel,
                                                     scenario.numerics.h_factor)),
         "mass_initial_kg": float(mass0),

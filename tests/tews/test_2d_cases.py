@@ -93,8 +93,9 @@ def dam_break():
 
 
 def test_dam_break_structure_peak_force(dam_break):
-    """Within 20 % of the measured 33.1 N: 38.1 N (+15.1 %) at spacing 0.01 m with Johnson at
-    h_factor 1.18 (37.4 N before dense output, 38.0 N before the corners' guard of
+    """Within 20 % of the measured 33.1 N: 32.8 N (-1.0 %) at spacing 0.01 m with Johnson at
+    h_factor 1.18 since the structures' mirror images (session 12; 38.1 N, +15.1 %, before
+    them, 37.4 N before dense output, 38.0 N before the corners' guard of
     tews.boundaries.structures; 39.9 /
     32.1 N at 0.02 / 0.0075 m before it). At 1.3, outside the kernel's stable
     window, it was 42.4 N (+28 %; 45.6 / 34.6 N): benchmarks/results/kernel_choice.md. With the

@@ -151,17 +151,63 @@ def test_a_bore_rounding_a_box_corner_does_not_enter_the_box():
     break released against a box's face, no viscosity, equal volumes. A thin-film particle
     (h 0.096 m, 3x the spacing) rounded the box's corner diagonally at 2 m/s, where the edges'
     boundary particles reach only dp, and entered the box 0.4 mm past the corner at t = 0.33 s.
-    The corner's guard (tews.boundaries.structures) keeps it out: the run ends, with no
-    reflection needed, and no particle is inside the box at the snapshots (the solver checks
-    every step)."""
+    The corner's guard (tews.boundaries.structures) kept it out with no reflection while the
+    boundary particles' static push held the water off the faces. Since the structures' mirror
+    images (session 12) hold the water at rest and the push is dynamic only, the water comes up
+    to the faces and a step now and then carries a column past one (11 in this scene, at the
+    box's corners): each is put back across the face and counted. The run ends, mass kept,
+    and no particle is inside the box at the snapshots (the solver checks every step)."""
     from tews.simulation2d import simulate_2d
 
     box = {"name": "box", "x": [0.4375, 0.5625], "y": [0.3828, 0.4922]}
     ds, _ = simulate_2d(_water_against_a_box(
         box, [0.0, 0.875], 0.03084, ([0.5625, 0.8625], [0.2188, 0.5687], 0.625), 0.0, 0.25,
         "equal", 1.0, [0.3, 0.35, 0.5, 1.0]))
-    assert not _inside(ds, box) and ds.attrs["structure_reflections"] == 0
+    assert not _inside(ds, box) and ds.attrs["structure_reflections"] >= 1
     assert ds.attrs["mass_relative_error"] < 1e-12
+
+
+def _still_water_round_a_box(box_x, box_y):
+    return {"name": "still-box", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 1.0]},
+            "bed": {"kind": "flat", "z": -0.1}, "water": {"level": 0.0},
+            "structures": [{"name": "b", "kind": "box", "x": box_x, "y": box_y}],
+            "numerics": {"spacing": 0.025, "kernel": "quintic", "h_factor": 1.25,
+                         "settle": False},
+            "duration": 0.5,
+            "outputs": {"gauges": [{"name": "face", "x": 0.3875, "y": 0.5}], "gauge_dt": 0.05}}
+
+
+def test_still_water_round_a_box_stays_at_rest():
+    """0.1 m of still water round a 0.2 m box whose faces lie on the lattice's cell edges
+    (found by a user's-eye test, session 12): the box's mirror images fill the kernel sums
+    the box cuts, so every column reads the still depth, nothing moves and the box feels no
+    net force. Before the images the columns beside the faces read 31 mm too shallow at t = 0,
+    the water reached 1.0 m/s within 0.5 s and the surface beside the face swung by 29 mm."""
+    from tews.simulation2d import simulate_2d
+
+    ds, run = simulate_2d(_still_water_round_a_box([0.4, 0.6], [0.4, 0.6]))
+    # measured over 2 s: 6e-5 m/s (the images' blend at the corners), surface 7e-6 m, net
+    # force 1e-13 N (the box is symmetric), energy +2e-7
+    assert ds.attrs["structure_face_offset"] < 1e-9
+    assert ds.attrs["max_speed_m_s"] < 1e-4  # of sqrt(g d) = 0.99 m/s
+    assert np.nanmax(np.abs(ds["eta"].values)) < 2e-5
+    hydrostatic_face = 0.5 * 1000.0 * 9.81 * 0.1 ** 2 * 0.2  # 9.81 N on each face
+    assert np.abs(ds["force_x"].values).max() < 1e-9 * hydrostatic_face
+    assert np.abs(ds["force_y"].values).max() < 1e-9 * hydrostatic_face
+    assert ds.attrs["structure_reflections"] == 0
+
+
+def test_a_box_off_the_lattice_is_reported():
+    """The same box 0.4 and 0.6 spacings off the lattice's cell edges: the run warns and
+    records the offset (tews.setup2d.structure_face_offset); its still water starts out of
+    balance (0.31 m/s within 0.5 s, against 1.14 m/s before the images)."""
+    from tews.simulation2d import simulate_2d
+
+    sc = _still_water_round_a_box([0.41, 0.61], [0.42, 0.57])
+    sc["duration"] = 0.05
+    with pytest.warns(RuntimeWarning, match="spacings off"):
+        ds, _ = simulate_2d(sc)
+    assert ds.attrs["structure_face_offset"] == pytest.approx(0.6)
 
 
 def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():

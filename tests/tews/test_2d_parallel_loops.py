@@ -50,7 +50,7 @@ def test_sorted_copies_depth_check_and_wall_guard_chunks(moving):
     run = moving
     st, n = run.state, run.n
     status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(
-        st, n, run.config, run.flags, run.ext_f, run.ext_i, run.stats)
+        st, n, run.config, run.flags, run.ext_f, run.ext_i, run.stats, run.boxes)
     assert status == 0 and total > n  # images along the walls
     for chunked, serial in ((ig._fill_chunks, ig._fill_range),):
         ef_a, ei_a = run.ext_f.copy(), run.ext_i.copy()
@@ -80,7 +80,7 @@ def test_cell_reach_chunks_equal_the_serial_filter(moving):
     run = moving
     st, n = run.state, run.n
     _, _, total, meta, nx, ny, cell_start = ig.sort_and_solve(
-        st, n, run.config, run.flags, run.ext_f, run.ext_i, run.stats)
+        st, n, run.config, run.flags, run.ext_f, run.ext_i, run.stats, run.boxes)
     sh = run.ext_f[ig.EH]
     out = []
     for h in (sh, 3.0 * sh):  # ring 1 (no filter) and a wider reach (the separable filter)

@@ -28,7 +28,7 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
                   motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(state, n, config, flags,
-                                                                     ext_f, ext_i, stats)
+                                                                     ext_f, ext_i, stats, boxes)
     if status == GROW:
         return GROW, -1, bad
     if status != 0:
@@ -38,7 +38,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     ig.bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y,
                             grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
                             slide_nodes, motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
-    ig.pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
+    ig.pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start,
+                   np.zeros((0, 2)))
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)

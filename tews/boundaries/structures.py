@@ -1,30 +1,42 @@
-"""Structures (boxes) by repulsive boundary particles, and the force of the water on them.
+"""Structures (boxes): mirror images hold the water, boundary particles guard the faces, and
+the force of the water on each box.
 
-The paper's "new method" (sph-nswe.md): the outline of each structure carries boundary
-particles that push on the water particles coming close (Monaghan & Kos 1999), and the force of
-the water on the structure is minus the sum of the repulsive forces they exert,
+Images (``add_structure_images``, since session 12). A box has no water inside it, so a
+column beside a face would sum its depth over a support the box cuts, read it too shallow,
+and still water would be pushed at the box. As at a wall (tews.boundaries.walls), the water
+beside each face is mirrored across it into the box, normal velocity negated; the four faces'
+families of images overlap inside, and each image's volume is weighted by a smooth partition
+of unity over the faces (``add_structure_images`` has the rule). The water's pressure on the
+box is the push of its images on the real columns,
 
-    F_s = - sum_i m_i a_rep,i    over the water particles i near structure s,  m_i = rho V_i.
+    F_s = - sum_i m_i sum_{j image of s} a_ij,   m_i = rho V_i
 
-Boundary particles sit along each edge at spacing dp (about half the water spacing), corners
-included, each with its edge's outward normal n_k and tangent t_k. A water particle i at normal
-distance y = (x_i - x_k) . n_k > 0 and tangential offset x = (x_i - x_k) . t_k feels
+(booked by the pair loop, tews.core.momentum2d.pair_forces_2d), plus the reaction of the guard
+below. With the faces on the lattice's cell edges, 0.1 m of still water round a 0.2 m box stays
+at rest (6e-5 m/s over 2 s) and the box feels no net force; before the images, the boundary
+particles' static push held the water off the faces, the columns beside them read 31 mm too
+shallow, and the water reached 1.0 m/s within 0.5 s (found by a user's-eye test; tests/tews/
+test_2d_dam_break.py). A face off the cell edges still leaves its first row too near or too far
+from its mirrors (tews.setup2d.structure_face_offset, reported and warned about).
 
-    a = n_k R(y) P(x),   R = A (1 - q) / sqrt(q),  q = y / (2 h_i) < 1,
+The guard: the outline of each structure carries boundary particles (the paper's "new
+method", sph-nswe.md; Monaghan & Kos 1999) that push on water coming at a face fast, as the
+walls' guard does (tews.boundaries.walls.wall_guard). Boundary particles sit along each edge at
+spacing dp (about half the water spacing), corners included, each with its edge's outward
+normal n_k and tangent t_k. A water particle i at normal distance y = (x_i - x_k) . n_k > 0 and
+tangential offset x = (x_i - x_k) . t_k moving toward the face (u_n = v_i . n_k < 0) feels
+
+    a = n_k R(y) P(x),   R = BETA u_n^2 / h_i (1 - q) / sqrt(q),  q = y / (2 h_i) < 1,
     P = (1 + cos(pi x / dp)) / 2  for |x| < dp,
 
-(Monaghan & Kos 1999, eq. 3.2-3.4) so that along a straight edge the raised cosines sum to one
-and the push does not depend on where the particle is along the edge. The strength is the
-shallow-water pressure scale plus the approaching normal speed,
-A = BETA (g d_i + max(-v_i . n_k, 0)^2) / h_i (their 0.01 c^2 / h with c^2 = g d, plus a dynamic
-part): at rest the repulsion balances the depth gradient at the edge, so the total equals the
-hydrostatic force 0.5 rho g d^2 per unit length whatever BETA is; BETA sets only the stand-off
-distance. The dynamic part is there because the work of the push over its range 2 h,
-(8/3) BETA (g d + u_n^2), must exceed the kinetic energy u_n^2 / 2 of a particle arriving with
-a bore, or it enters the structure (measured: the dam break on the column at spacing 0.02 m
-put a thin-bed particle inside at t = 0.24 s with the static scale alone). It does less work
-on the way out than on the way in: an impact is inelastic, as a bore's is.
-q is floored at Q_MIN so the push stays finite.
+(Monaghan & Kos 1999, eq. 3.2-3.4) so that along a straight edge the raised cosines sum to one.
+The work of the push over its range 2 h, (8/3) BETA u_n^2, exceeds the kinetic energy u_n^2 / 2
+of a particle arriving with a bore; zero at rest and for water moving along or away from the
+face, it does less work on the way out than on the way in: an impact is inelastic, as a bore's
+is. q is floored at Q_MIN so the push stays finite. Until session 12 R also had a static part,
+BETA g d_i / h_i, which balanced the cut depth sum at rest; with the images it would push the
+still water off the faces, and it was not the gradient of any energy (still water round a box
+gained 3.8 % of its energy in 0.5 s).
 
 Corners. The raised cosines of an edge sum to one only along it: beyond a box's corner, in
 the quadrant outside both edges that meet there, the two edges' end particles reach only dp
@@ -56,9 +68,9 @@ it at 0.1 m/s from 0.25 mm away, where the push is capped (q floored at Q_MIN) a
 9.9 (g d + u_n^2) / h_i = 11 m/s^2, which takes 25 steps to stop it: it entered by 7 um. The
 built-in cases' validation runs (dam break on the column) count no reflection.
 
-Measured (tests/tews/test_2d_dam_break.py, the dam break on the column of
-tews.cases.dam_break_structure): a wall-to-wall box holding 0.1 m of water at rest feels
-9.70-10.08 N against the hydrostatic 9.81 N (spacings 0.01-0.02 m). In the dam break the
+Measured before the images (session 11 and earlier; tests/tews/test_2d_dam_break.py, the dam
+break on the column of tews.cases.dam_break_structure): a wall-to-wall box holding 0.1 m of water
+at rest felt 9.70-10.08 N against the hydrostatic 9.81 N (spacings 0.01-0.02 m). In the dam break the
 water ahead of the upstream face stands 0.009 m off it at spacing 0.01 (h about 0.021 m),
 about half a particle spacing, where a wall's mirror images would put it: the layer does not
 widen the column. Its range 2 h_i is long for the thin wet bed's particles (h about 0.07 m at
@@ -84,7 +96,8 @@ BP_X, BP_Y, BP_NX, BP_NY, BP_S, BP_DP = range(6)
 
 
 def pack_structures(scenario, spacing: float):
-    """(boxes[n_s, 4] = x0, x1, y0, y1; boundary particles [n_bp, 6]).
+    """(boxes[n_s, 5] = x0, x1, y0, y1, the images' blending length; boundary particles
+    [n_bp, 6]).
 
     Each edge of length L gets ceil(L / dp) + 1 particles (dp = spacing / 2), ends included,
     at the edge's own spacing L / ceil(L / dp) (row BP_DP), so the raised cosines P of one edge
@@ -95,7 +108,7 @@ def pack_structures(scenario, spacing: float):
     for s, st in enumerate(scenario.structures):
         x0, x1 = st.x
         y0, y1 = st.y
-        boxes.append([x0, x1, y0, y1])
+        boxes.append([x0, x1, y0, y1, IMAGE_BLEND_SPACINGS * spacing])
         for (ax, ay), (bx, by), (nx_, ny_) in (
                 (((x0, y0), (x1, y0), (0.0, -1.0))), (((x1, y0), (x1, y1), (1.0, 0.0))),
                 (((x1, y1), (x0, y1), (0.0, 1.0))), (((x0, y1), (x0, y0), (-1.0, 0.0)))):
@@ -105,7 +118,7 @@ def pack_structures(scenario, spacing: float):
                 f = k / m
                 rows.append([ax + f * (bx - ax), ay + f * (by - ay), nx_, ny_, float(s),
                              length / m])
-    boxes = np.array(boxes, dtype=np.float64).reshape(-1, 4)
+    boxes = np.array(boxes, dtype=np.float64).reshape(-1, 5)
     bp = np.array(rows, dtype=np.float64).reshape(-1, 6)
     return boxes, bp
 
@@ -126,7 +139,9 @@ def _repulsion(xi, yi, hi, di, ui, vi, gravity, bx, by, bnx, bny, dp):
         return 0.0, 0.0
     p = 0.5 * (1.0 + math.cos(math.pi * xt / dp))
     un = ui * bnx + vi * bny
-    a = _push(gravity * di + (un * un if un < 0.0 else 0.0), hi, q) * p
+    if un >= 0.0:  # dynamic only: at rest the images hold the water (module doc)
+        return 0.0, 0.0
+    a = _push(un * un, hi, q) * p
     return a * bnx, a * bny
 
 
@@ -205,6 +220,115 @@ def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, 
             fys += -m * sy
         force[s, 0] = fxs
         force[s, 1] = fys
+
+
+# image codes of a structure's mirrors (tews.boundaries.walls codes in bits 0-3): box s's
+# images carry (s + 1) << BOX_CODE_SHIFT, so that the pair loop can book their push on the box
+BOX_CODE_SHIFT = 4
+IMAGE_MARGIN = 1.2  # as the walls' (tews.boundaries.walls.MARGIN): h grows in the depth solve
+IMAGE_MIN_WEIGHT = 1e-6  # lighter images are not made (add_structure_images)
+# a box's blending length for its images' weights (add_structure_images), in spacings
+IMAGE_BLEND_SPACINGS = 0.5
+
+
+@nb.njit(cache=True, inline="always")
+def _face_weight(px, py, x0, x1, y0, y1, face, eps, wet):
+    """Softmin weight of ``face`` (0: x0, 1: x1, 2: y0, 3: y1) at a point (px, py) inside the
+    box: exp(-d_f / eps) / sum_g exp(-d_g / eps), d_g the point's distance to face g, over the
+    faces that can have water beside them (``wet[g]`` 1; a face on the domain's side has
+    none, and its share would be a hole)."""
+    d0 = px - x0
+    d1 = x1 - px
+    d2 = py - y0
+    d3 = y1 - py
+    dmin = min(min(d0, d1), min(d2, d3))
+    e0 = wet[0] * math.exp(-(d0 - dmin) / eps)
+    e1 = wet[1] * math.exp(-(d1 - dmin) / eps)
+    e2 = wet[2] * math.exp(-(d2 - dmin) / eps)
+    e3 = wet[3] * math.exp(-(d3 - dmin) / eps)
+    mine = e0 if face == 0 else (e1 if face == 1 else (e2 if face == 2 else e3))
+    return mine / (e0 + e1 + e2 + e3)
+
+
+@nb.njit(cache=True, inline="always")
+def _put_box_image(i, gx, gy, code, w, k, cap, tx, ty, tsrc, tcode, tw):
+    if w < IMAGE_MIN_WEIGHT:
+        return k
+    if k < cap:
+        tx[k] = gx
+        ty[k] = gy
+        tsrc[k] = i
+        tcode[k] = code
+        tw[k] = w
+    return k + 1
+
+
+@nb.njit(cache=True)
+def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcode, tw):
+    """Append each box's mirror images of the water near it to tx, ty, tsrc, tcode (and their
+    volume weights to tw) from slot k; returns the new total (possibly beyond the arrays'
+    capacity: the caller grows and retries).
+
+    A box has no water inside it, so without images a column next to a face sums its depth
+    over a support cut by the box, reads it too shallow, and the water at rest is pushed
+    toward the box (measured before: 0.1 m of still water round a 0.2 m box, spacing
+    0.025 m, stood 31 mm low at the face at t = 0 and reached 1.0 m/s within 0.5 s). As at a
+    wall, the water within reach of a face (and beside it: its projection on the face's line
+    within the face) is mirrored across it into the box, its normal velocity negated (no flow
+    through the face). Every point inside the box is the mirror of a point beside each of the
+    four faces, so the four families of images overlap; each image carries its parent's
+    volume times w_f(p), a softmin partition of unity over the faces at its point p,
+    w_f = exp(-d_f / eps) / sum_g exp(-d_g / eps) (d_g the distance to face g, eps the box's
+    blending length, boxes[s, 4]): the interior is filled once, with the nearest face's mirror
+    where the faces are far apart against eps, and the weights vary smoothly as water moves
+    (a hard nearest-face cut made the force jump whenever a particle crossed a box's diagonal
+    or rounded a corner). Reach: within IMAGE_MARGIN kappa max(h_i, h_max) of the face, h_max
+    the largest h of the water within its own reach of the box (a partner of larger h reaches
+    farther). Images of weight below IMAGE_MIN_WEIGHT are not made.
+    """
+    cap = tx.shape[0]
+    for s in range(boxes.shape[0]):
+        x0, x1, y0, y1, eps = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3], boxes[s, 4]
+        h_near = 0.0
+        for i in range(n):
+            r = IMAGE_MARGIN * kappa * h[i]
+            if x[i] > x0 - r and x[i] < x1 + r and y[i] > y0 - r and y[i] < y1 + r:
+                h_near = max(h_near, h[i])
+        tag = (s + 1) << BOX_CODE_SHIFT
+        tol = 1e-9 * (bounds[1] - bounds[0] + bounds[3] - bounds[2])
+        wet = np.array([1.0 if x0 > bounds[0] + tol else 0.0,
+                        1.0 if x1 < bounds[1] - tol else 0.0,
+                        1.0 if y0 > bounds[2] + tol else 0.0,
+                        1.0 if y1 < bounds[3] - tol else 0.0])
+        c_x = tag | 1 | (1 << 2)  # mirrored in x, u negated
+        c_y = tag | 2 | (1 << 3)  # mirrored in y, v negated
+        for i in range(n):
+            xi = x[i]
+            yi = y[i]
+            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
+            if yi > y0 and yi < y1:  # beside an x face
+                if xi < x0 and x0 - xi < min(reach, x1 - x0):
+                    gx = 2.0 * x0 - xi
+                    k = _put_box_image(i, gx, yi, c_x,
+                                       _face_weight(gx, yi, x0, x1, y0, y1, 0, eps, wet),
+                                       k, cap, tx, ty, tsrc, tcode, tw)
+                elif xi > x1 and xi - x1 < min(reach, x1 - x0):
+                    gx = 2.0 * x1 - xi
+                    k = _put_box_image(i, gx, yi, c_x,
+                                       _face_weight(gx, yi, x0, x1, y0, y1, 1, eps, wet),
+                                       k, cap, tx, ty, tsrc, tcode, tw)
+            if xi > x0 and xi < x1:  # beside a y face
+                if yi < y0 and y0 - yi < min(reach, y1 - y0):
+                    gy = 2.0 * y0 - yi
+                    k = _put_box_image(i, xi, gy, c_y,
+                                       _face_weight(xi, gy, x0, x1, y0, y1, 2, eps, wet),
+                                       k, cap, tx, ty, tsrc, tcode, tw)
+                elif yi > y1 and yi - y1 < min(reach, y1 - y0):
+                    gy = 2.0 * y1 - yi
+                    k = _put_box_image(i, xi, gy, c_y,
+                                       _face_weight(xi, gy, x0, x1, y0, y1, 3, eps, wet),
+                                       k, cap, tx, ty, tsrc, tcode, tw)
+    return k
 
 
 @nb.njit(cache=True)

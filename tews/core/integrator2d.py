@@ -32,7 +32,8 @@ import math
 import numba as nb
 import numpy as np
 
-from tews.boundaries.structures import add_structure_repulsion, reflect_from_structures
+from tews.boundaries.structures import (add_structure_images, add_structure_repulsion,
+                                         reflect_from_structures)
 from tews.boundaries.walls import build_images, image_signs, wall_guard
 from tews.core.bed import smoothed_bed
 from tews.core.bed2d import bed_fields_2d
@@ -49,8 +50,10 @@ from tews.sources.landslide2d import add_smoothed_slides_2d
 
 X, Y, U, V, VOL, HCONST, HMAX, DEPTH, H, ALPHA, AX, AY, RATE, HPREV = range(14)
 N_FIELDS = 14
-EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA, EPW = range(18)
-N_EXT_F = 18
+EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA, EPW, TW = range(19)
+N_EXT_F = 19
+# TW: a point's volume weight before the sort (1, or a structure image's, tews.boundaries.
+# structures.add_structure_images)
 ESRC, ECODE, ECELL, TSRC, TCODE, TCELL, ORDER, REALPOS = range(8)
 N_EXT_I = 8
 
@@ -96,7 +99,7 @@ def _fill_range(state, ext_f, ext_i, lo, hi):
         ext_f[EY, s] = ext_f[TY, k]
         ext_f[EU, s] = su * state[U, src]
         ext_f[EV, s] = sv * state[V, src]
-        ext_f[EVOL, s] = state[VOL, src]
+        ext_f[EVOL, s] = state[VOL, src] * ext_f[TW, k]
         ext_f[EH, s] = state[H, src]
         ext_i[ESRC, s] = src
         ext_i[ECODE, s] = code
@@ -197,16 +200,22 @@ def check_depths(depth, n):
 
 
 @nb.njit(cache=True)
-def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats):
-    """Steps 1-4 of an evaluation (module docstring): images, cell sort, depth solve, images'
-    copies, Bonet-Lok matrices. Returns (status, particle or need, total, meta, nx, ny,
-    cell_start); status GROW with the count needed when the extended arrays are too short."""
+def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats, boxes):
+    """Steps 1-4 of an evaluation (module docstring): images (the walls', then the
+    structures' when there are any), cell sort, depth solve, images' copies, Bonet-Lok
+    matrices. Returns (status, particle or need, total, meta, nx, ny, cell_start); status GROW
+    with the count needed when the extended arrays are too short."""
     kind = flags[F_KERNEL]
     kappa = 3.0 if kind == 0 else 2.0
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
     total = build_images(state[X], state[Y], state[H], n, bounds, is_wall, kappa, ext_f[TX],
                          ext_f[TY], ext_i[TSRC], ext_i[TCODE])
+    ext_f[TW, :min(total, ext_f.shape[1])] = 1.0
+    if flags[F_STRUCT] == 1:
+        total = add_structure_images(boxes, state[X], state[Y], state[H], n, kappa, bounds,
+                                     total, ext_f[TX], ext_f[TY], ext_i[TSRC], ext_i[TCODE],
+                                     ext_f[TW])
     meta = np.zeros(4)
     no_cells = np.zeros(1, dtype=np.int64)
     if total > ext_f.shape[1]:
@@ -242,8 +251,10 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats):
 
 
 @nb.njit(cache=True)
-def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start):
-    """Step 5's pair forces, added into state[AX/AY]; state[RATE] = Dd/Dt. Without the
+def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start, box_push):
+    """Step 5's pair forces, added into state[AX/AY]; state[RATE] = Dd/Dt; box_push[s] = minus
+    the sum of V_i a_i over the pairs of real particles with box s's images (the pressure of
+    the water on the box, over rho: tews.core.momentum2d.pair_forces_2d). Without the
     correction pair_forces_2d does not read E00..E11 (L = I). The pressure weights are
     ext_f[EPW] where pressure_weights wrote them (a smoothed bed or a slide), else 1 / alpha
     itself."""
@@ -260,7 +271,7 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
                    ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], weights, ext_f[E00],
                    ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
                    total, nx, ny, meta, cell_start, cell_hmax, dil, rows, state[AX],
-                   state[AY], state[RATE])
+                   state[AY], state[RATE], box_push)
 
 
 @nb.njit(cache=True)
@@ -366,7 +377,7 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     """Depth solve and accelerations at the current positions: (status, particle, need)."""
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
-                                                                  ext_f, ext_i, stats)
+                                                                  ext_f, ext_i, stats, boxes)
     if status == GROW:
         return GROW, -1, bad
     if status != 0:
@@ -376,13 +387,18 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                          bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
                          motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
-    pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start)
+    box_push = np.zeros((force.shape[0], 2))
+    pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start, box_push)
     bounds = config[C_XLO:C_YHI + 1]
     is_wall = flags[F_WALL_XLO:F_WALL_YHI + 1]
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)
     if flags[F_STRUCT] == 1:
+        # the guard's reaction, then the water's pressure through the images
         add_structure_repulsion(boxes, bp, g, config[C_RHO], state[X], state[Y], state[U],
                                 state[V], state[H], state[DEPTH], state[VOL], n, ax, ay, force)
+        for s in range(force.shape[0]):
+            force[s, 0] += config[C_RHO] * box_push[s, 0]
+            force[s, 1] += config[C_RHO] * box_push[s, 1]
     return 0, -1, total
 
 

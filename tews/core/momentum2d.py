@@ -48,9 +48,12 @@ import math
 import numba as nb
 import numpy as np
 
+from tews.boundaries.structures import BOX_CODE_SHIFT
 from tews.core.cells import (G_C, G_INVC, G_XMIN, G_YMIN, N_CHUNKS, PARALLEL_LOOPS,
                              STEP_CHUNKS, cell_distance2, chunk_bounds, chunk_span)
 from tews.core.kernels import kernel, kernel_dr
+
+BOX_CODE_MIN = 1 << BOX_CODE_SHIFT  # a structure's images (add_structure_images) from here up
 
 # The pair loop runs over the fixed chunks of tews.core.cells (N_CHUNKS), each adding into its
 # own window of three flat buffers, over the slots it can write to (``_chunk_windows``).
@@ -109,8 +112,11 @@ def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, h_i, h_j
 def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_correction, ex, ey,
                    eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, epw, e00, e01, e10, e11,
                    ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated,
-                   reach_rows, ax, ay, rate):
-    """ax[i], ay[i] += pressure and viscous accelerations of each real i; rate[i] = Dd/Dt.
+                   reach_rows, ax, ay, rate, box_push):
+    """ax[i], ay[i] += pressure and viscous accelerations of each real i; rate[i] = Dd/Dt;
+    box_push[b] = -sum V_i a_ij over the pairs of real i with an image of structure b (the
+    image code's bits from BOX_CODE_SHIFT, tews.boundaries.structures.add_structure_images):
+    the water's push on the box, over rho (summed per chunk, then in chunk order).
 
     ``use_correction`` (a run constant): read the Bonet-Lok matrices e00..e11, else L = I (the
     matrices are not even loaded). ``cell_hmax``, ``dilated`` and ``reach_rows`` (the largest
@@ -145,6 +151,7 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
     acc_x = np.empty(first[N_CHUNKS])
     acc_y = np.empty(first[N_CHUNKS])
     acc_r = np.empty(first[N_CHUNKS])
+    pushes = np.zeros((N_CHUNKS, box_push.shape[0], 2))
     for c in nb.prange(N_CHUNKS):
         # by its own thread: zeroing the buffers is not serial work
         acc_x[first[c]:first[c + 1]] = 0.0
@@ -246,9 +253,17 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                     acc_x[s + shift] += fjx
                     acc_y[s + shift] += fjy
                     acc_r[s + shift] += rj * einv_alpha[s]
+                elif ecode[s] >= BOX_CODE_MIN:
+                    b = (ecode[s] >> BOX_CODE_SHIFT) - 1
+                    pushes[c, b, 0] -= vol_i * fix
+                    pushes[c, b, 1] -= vol_i * fiy
             acc_x[k + shift] += sx
             acc_y[k + shift] += sy
             acc_r[k + shift] += sr * iai
+    for c in range(N_CHUNKS):
+        for b in range(box_push.shape[0]):
+            box_push[b, 0] += pushes[c, b, 0]
+            box_push[b, 1] += pushes[c, b, 1]
     if total >= PARALLEL_LOOPS:
         for c in nb.prange(STEP_CHUNKS):
             lo, hi = chunk_span(c, total, STEP_CHUNKS)
