@@ -42,7 +42,10 @@ def check(scenario, settings: Settings) -> int:
                          f"(duration / gauge_dt x gauges), above the limit of "
                          f"{settings.max_output_records:,} (TEWS_MAX_OUTPUT_RECORDS); "
                          "raise outputs.gauge_dt or use fewer gauges")
-    n = particle_count(scenario)
+    try:
+        n = particle_count(scenario)
+    except ValueError as exc:  # a layout with no water: bad input, not a server error
+        raise LimitError(["water"], str(exc)) from None
     if n > settings.max_particles:
         raise LimitError(["numerics", "spacing"], f"the scenario lays out {n:,} particles, "
                          f"above the limit of {settings.max_particles:,} (TEWS_MAX_PARTICLES); "

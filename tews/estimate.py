@@ -92,6 +92,7 @@ import math
 import os
 import platform
 import statistics
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -1038,7 +1039,11 @@ def main(path: str, as_json: bool = False) -> int:
     sc = _load(path)
     if sc is None:
         return 2
-    e = estimate(sc)
+    try:
+        e = estimate(sc)
+    except ValueError as exc:  # a layout with no water (tews run says the same, exit 2)
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     print(json.dumps(e, indent=2) if as_json else format_estimate(e))
     return 0
 

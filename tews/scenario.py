@@ -334,6 +334,11 @@ class MaxGrid(Strict):
     y: Interval
     spacing: PositiveFloat
 
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v, info):
+        return _check_interval(v, info.field_name)
+
 
 class Outputs(Strict):
     gauges: list[Gauge] = Field(default_factory=list)
@@ -375,6 +380,12 @@ class Scenario(Strict):
                                                          self.numerics.volumes == "equal"):
             raise ValueError("numerics.grading_depth is a 1D layout of variable volumes: not "
                              "with dim: 2 or numerics.volumes 'equal'")
+        width = 2 if self.dim == 2 else 1
+        for name, vel in [("water.velocity", self.water.velocity)] + [
+                (f"water.regions.{i}.velocity", r.velocity) for i, r in enumerate(self.water.regions)]:
+            if vel is not None and len(vel) != width:
+                raise ValueError(f"{name} must be {'[u, v]' if width == 2 else '[u]'} for "
+                                 f"dim: {self.dim}, got {vel}")
         if self.dim == 2:
             return self._consistent_2d()
         if self.outputs.transects or self.outputs.maxima is not None:
@@ -456,6 +467,12 @@ class Scenario(Strict):
             inside(f"outputs.gauges.{i}", (g.x, g.x), (g.y, g.y))
         for i, t in enumerate(self.outputs.transects):
             inside(f"outputs.transects.{i}", sorted(t.x), sorted(t.y))
+        names = [t.name for t in self.outputs.transects]
+        if len(set(names)) != len(names):
+            raise ValueError("outputs.transects: names must be unique")
+        if self.outputs.runup:
+            raise ValueError("outputs.runup is the 1D shoreline; in 2D run-up is recorded along "
+                             "outputs.transects")
         if self.outputs.maxima is not None:
             inside("outputs.maxima", self.outputs.maxima.x, self.outputs.maxima.y)
         names = [s.name for s in self.structures]
@@ -463,6 +480,15 @@ class Scenario(Strict):
             raise ValueError("structures: names must be unique")
         for i, s in enumerate(self.structures):
             inside(f"structures.{i}", s.x, s.y)
+            for j, o in enumerate(self.structures[:i]):
+                if s.x[0] < o.x[1] and o.x[0] < s.x[1] and s.y[0] < o.y[1] and o.y[0] < s.y[1]:
+                    raise ValueError(f"structures.{i} ({s.name}) overlaps structures.{j} "
+                                     f"({o.name}): make them one box or keep them apart")
+        for i, g in enumerate(self.outputs.gauges):
+            for s in self.structures:
+                if s.x[0] < g.x < s.x[1] and s.y[0] < g.y < s.y[1]:
+                    raise ValueError(f"outputs.gauges.{i} ({g.name}) lies inside structure "
+                                     f"{s.name}")
         for i, s in enumerate(self.landslides):
             if s.width is None or s.y0 is None:
                 raise ValueError(f"landslides.{i}.width/y0 are required for dim: 2")
@@ -568,7 +594,8 @@ class Scenario(Strict):
                                           self.walls.y_max),
             "gauges": bool(self.outputs.gauges),
             "snapshots": bool(self.outputs.snapshots_at),
-            "runup": self.outputs.runup,
+            "runup": self.outputs.runup or bool(self.outputs.transects),  # 1D shoreline, 2D transects
+            "maxima": self.outputs.maxima is not None,
         }
 
 

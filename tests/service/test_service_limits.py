@@ -38,6 +38,10 @@ def test_bad_input_gets_422_naming_the_field(guarded):
     outside["outputs"]["gauges"][0]["x"] = 9.0
     r = c.post("/v1/scenarios", json=outside, headers=AUTH)
     assert r.status_code == 422 and "outputs.gauges.0.x" in _detail(r)
+    dry = tiny("dry")  # no water anywhere: the layout fails, and that is bad input (was 500)
+    dry["water"] = {"level": -1.0, "regions": []}
+    r = c.post("/v1/scenarios", json=dry, headers=AUTH)
+    assert r.status_code == 422 and "no water" in _detail(r)
     r = c.post("/v1/scenarios", content=b"{not json", headers={**AUTH,
                                                                 "content-type": "application/json"})
     assert r.status_code == 422

@@ -188,6 +188,12 @@ def test_estimate_cli(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_text("{")
     assert main(["estimate", str(bad)]) == 2
+    dry = get_case("stoker", spacing=0.05)  # every column above the water: nothing to lay out
+    dry["water"] = {"level": -1.0, "regions": []}
+    bad.write_text(json.dumps(dry))
+    capsys.readouterr()
+    assert main(["estimate", str(bad)]) == 2  # bad input, as for tews run (was a traceback)
+    assert "no water" in capsys.readouterr().err
 
 
 def test_estimate_reports_the_deadline_choice(cal):
