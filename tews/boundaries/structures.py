@@ -66,7 +66,9 @@ Only a particle still inside a box after that (one mirrored into another box) st
 a thin-film particle (d 9 mm, h 0.077 m) sliding along a box's face at 1.5 m/s crept toward
 it at 0.1 m/s from 0.25 mm away, where the push is capped (q floored at Q_MIN) at about
 9.9 (g d + u_n^2) / h_i = 11 m/s^2, which takes 25 steps to stop it: it entered by 7 um. The
-built-in cases' validation runs (dam break on the column) count no reflection.
+built-in cases' validation runs counted no reflection while the static push held the water
+off the faces; with the images (the water comes up to the faces) the dam break on the column
+counts 5 at 0.01 m and 6 at 0.02 m, at the upstream face's corners, bore-on-column-2d 10.
 
 Measured before the images (session 11 and earlier; tests/tews/test_2d_dam_break.py, the dam
 break on the column of tews.cases.dam_break_structure): a wall-to-wall box holding 0.1 m of water
