@@ -91,6 +91,8 @@ import math
 import numba as nb
 import numpy as np
 
+from tews.boundaries.walls import _put_image
+
 BETA = 1.0
 Q_MIN = 0.01
 # boundary particle rows
@@ -252,19 +254,6 @@ def _face_weight(px, py, x0, x1, y0, y1, face, eps, wet):
     return mine / (e0 + e1 + e2 + e3)
 
 
-@nb.njit(cache=True, inline="always")
-def _put_box_image(i, gx, gy, code, w, k, cap, tx, ty, tsrc, tcode, tw):
-    if w < IMAGE_MIN_WEIGHT:
-        return k
-    if k < cap:
-        tx[k] = gx
-        ty[k] = gy
-        tsrc[k] = i
-        tcode[k] = code
-        tw[k] = w
-    return k + 1
-
-
 @nb.njit(cache=True)
 def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcode, tw):
     """Append each box's mirror images of the water near it to tx, ty, tsrc, tcode (and their
@@ -308,28 +297,33 @@ def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcod
             xi = x[i]
             yi = y[i]
             reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
-            if yi > y0 and yi < y1:  # beside an x face
-                if xi < x0 and x0 - xi < min(reach, x1 - x0):
-                    gx = 2.0 * x0 - xi
-                    k = _put_box_image(i, gx, yi, c_x,
-                                       _face_weight(gx, yi, x0, x1, y0, y1, 0, eps, wet),
-                                       k, cap, tx, ty, tsrc, tcode, tw)
-                elif xi > x1 and xi - x1 < min(reach, x1 - x0):
-                    gx = 2.0 * x1 - xi
-                    k = _put_box_image(i, gx, yi, c_x,
-                                       _face_weight(gx, yi, x0, x1, y0, y1, 1, eps, wet),
-                                       k, cap, tx, ty, tsrc, tcode, tw)
-            if xi > x0 and xi < x1:  # beside a y face
-                if yi < y0 and y0 - yi < min(reach, y1 - y0):
-                    gy = 2.0 * y0 - yi
-                    k = _put_box_image(i, xi, gy, c_y,
-                                       _face_weight(xi, gy, x0, x1, y0, y1, 2, eps, wet),
-                                       k, cap, tx, ty, tsrc, tcode, tw)
-                elif yi > y1 and yi - y1 < min(reach, y1 - y0):
-                    gy = 2.0 * y1 - yi
-                    k = _put_box_image(i, xi, gy, c_y,
-                                       _face_weight(xi, gy, x0, x1, y0, y1, 3, eps, wet),
-                                       k, cap, tx, ty, tsrc, tcode, tw)
+            for face in range(4):
+                if face < 2:  # an x face: beside it, mirrored in x
+                    if not (yi > y0 and yi < y1):
+                        continue
+                    dist = x0 - xi if face == 0 else xi - x1
+                    width = x1 - x0
+                    gx = 2.0 * (x0 if face == 0 else x1) - xi
+                    gy = yi
+                    code = c_x
+                else:
+                    if not (xi > x0 and xi < x1):
+                        continue
+                    dist = y0 - yi if face == 2 else yi - y1
+                    width = y1 - y0
+                    gx = xi
+                    gy = 2.0 * (y0 if face == 2 else y1) - yi
+                    code = c_y
+                if dist <= 0.0 or dist >= min(reach, width):
+                    continue
+                w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
+                if w < IMAGE_MIN_WEIGHT:
+                    continue
+                if k < cap:
+                    tw[k] = w
+                    k = _put_image(i, gx, gy, code, k, tx, ty, tsrc, tcode)
+                else:
+                    k += 1
     return k
 
 
