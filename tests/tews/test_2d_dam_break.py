@@ -74,10 +74,11 @@ def test_structure_force_is_the_hydrostatic_force_at_rest():
 
 def test_resolved_bore_peaks_at_the_measured_time():
     """Variable volumes (the bed's lattice as fine as the column of water's), spacing 0.04 m
-    (588 particles): the force reaches half the measured peak 0.016 s after Stoker's arrival and
-    peaks at 0.41 s on the lab clock (data 0.396 s); the peak is 57 N, 72 % above the measured
-    33 N (Johnson at h_factor 1.18, 2026-12-17; at 1.3: 0.006 s, 0.42 s, 55 N, and 47 N at
-    0.01 m: the shallow-water impact, reported)."""
+    (588 particles): the force reaches half the measured peak 0.014 s after Stoker's arrival and
+    peaks at 0.42 s on the lab clock (data 0.396 s); the peak is 58.5 N, 77 % above the measured
+    33 N (Johnson at h_factor 1.18, with the column's mirror images of session 12; before them
+    0.016 s, 0.41 s, 57 N; at 1.3: 0.006 s, 0.42 s, 55 N, and 47 N at 0.01 m: the
+    shallow-water impact, reported)."""
     from tews.validation.cases2d import _simulate
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=0.04, volumes="variable"))
@@ -90,9 +91,10 @@ def test_resolved_bore_peaks_at_the_measured_time():
 @nightly
 def test_resolved_bore_at_the_papers_particle_count():
     """Variable volumes at spacing 0.02 m (2364 particles, the paper's ~2624; ~25-40 s here):
-    rise 0.017 s after Stoker's arrival, peak at 0.41 s (data 0.396 s), RMS 23.0 % of the
-    measured peak; the peak itself 52.9 N (+60 %) (h_factor 1.18; at 1.3: 0.015 s, 0.41 s,
-    22.0 %, 54.7 N)."""
+    rise 0.018 s after Stoker's arrival, peak at 0.41 s (data 0.396 s), RMS 19.0 % of the
+    measured peak; the peak itself 50.7 N (+53 %) (h_factor 1.18, with the column's mirror
+    images of session 12; before them 0.017 s, 0.41 s, 23.0 %, 52.9 N; at 1.3: 0.015 s,
+    0.41 s, 22.0 %, 54.7 N)."""
     from tews.validation.cases2d import _simulate
 
     ds, run, wall = _simulate(get_case("dam-break-structure", spacing=0.02, volumes="variable"))
@@ -106,8 +108,9 @@ def test_resolved_bore_at_the_papers_particle_count():
 def test_equal_volumes_at_half_the_spacing():
     """The default layout at spacing 0.005 m (10,681 particles, ~15 s here; `tews validate
     dam-break-structure-fine`): every bound of issue 3 on the force holds. Measured in session
-    10 (dense output): RMS 19.8 % of the measured peak, peak 33.5 N (+1.1 %) at 0.43 s on the
-    lab clock (data 33.1 N at 0.396 s: 0.034 s late; session 9: 19.5 %, 33.8 N, 0.43 s). At the
+    12 (the column's mirror images): RMS 16.3 % of the measured peak, peak 32.1 N (-3.0 %) at
+    0.44 s on the lab clock (data 33.1 N at 0.396 s: 0.044 s late; session 10: 19.8 %, 33.5 N,
+    0.43 s; session 9: 19.5 %, 33.8 N, 0.43 s). At the
     paper's 0.01 m the peak is 0.054 s late (the strict xfail of test_2d_cases.py); the peak
     time over spacing, 0.01 / 0.007 / 0.006 / 0.005 / 0.004 m: 0.45 / 0.45 / 0.42 / 0.43 /
     0.42 s (tews.validation.cases2d, FINE_DAM_BREAK_SPACING)."""
