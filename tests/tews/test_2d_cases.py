@@ -111,7 +111,7 @@ def test_dam_break_structure_peak_force(dam_break):
                    "smears the bore (deep-water particles run ahead through its 5.5x coarser lattice) and delays the impact "
                    "peak; with the bed resolved the peak is at 0.40-0.42 s "
                    "(test_2d_dam_break.py::test_resolved_bore_peaks_at_the_measured_time), and at "
-                   "0.006 m and finer it is 0.41-0.43 s, within the bound "
+                   "0.005 m it is 0.44 s (0.41-0.43 s from 0.006 m down before the column's images), within the bound "
                    "(test_2d_dam_break.py::test_equal_volumes_at_half_the_spacing, nightly)")
 def test_dam_break_structure_peak_time(dam_break):
     m, ds = dam_break
