@@ -75,7 +75,8 @@ class GaugeSummary(BaseModel):
 class Results(BaseModel):
     max_runup: float | None = None
     min_runup: float | None = None
-    max_eta: float | None = None
+    max_eta: float | None = Field(None, description="the highest peak at any gauge (m); in 2D "
+                                  "the maxima grid's highest surface is max_eta_grid_peak")
     n_steps: int | None = None
     gauges: list[GaugeSummary] = []
     structures: list[dict[str, Any]] | None = None

@@ -181,7 +181,9 @@ class Worker:
         try:
             import numba
 
-            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+            # NUMBA_NUM_THREADS caps what can be set; the log says what the solver runs on
+            threads = self._threads = min(threads, numba.config.NUMBA_NUM_THREADS)
+            numba.set_num_threads(threads)
         except Exception:
             log.exception("could not set the solver's thread count")
         seconds = warm_solver()
