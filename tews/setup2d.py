@@ -117,10 +117,11 @@ def _zone_of(scenario: Scenario, x, y) -> np.ndarray:
 FACE_OFFSET_TOLERANCE = 0.05  # spacings: a face farther than this off the lattice is reported
 
 
-def structure_face_offset(scenario: Scenario, parts: Particles2D) -> float:
-    """The largest offset, in lattice spacings, of a structure's face from where a wall's
-    first row would stand: |delta / s - 1/2| over the columns beside each face in its first
-    row (delta their distance to the face, s their spacing); 0 without structures.
+def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]:
+    """Per structure: ``offset``, the largest offset in lattice spacings of one of its faces
+    from where a wall's first row would stand (|delta / s - 1/2| over the columns beside the
+    face in its first row, delta their distance to the face, s their spacing), and ``x``, ``y``,
+    the box with each face moved there (the cell edge half a spacing beyond the first row).
 
     A box's mirror images (tews.boundaries.structures.add_structure_images) hold still water
     at rest when the first row stands half a spacing off each face, as at a wall: a face on
@@ -130,17 +131,27 @@ def structure_face_offset(scenario: Scenario, parts: Particles2D) -> float:
     0.2 x 0.15 m box 0.4-0.6 spacings off the lattice, spacing 0.025 m: 0.31 m/s within 0.5 s,
     against 6e-5 m/s over 2 s with the faces on the cell edges). tews.simulation2d warns.
     """
-    worst = 0.0
+    out = []
     x, y, sp = parts.x, parts.y, parts.spacing
     for st in scenario.structures:
         (x0, x1), (y0, y1) = st.x, st.y
         in_y = (y > y0) & (y < y1)
         in_x = (x > x0) & (x < x1)
-        for dist, band in ((x0 - x, in_y), (x - x1, in_y), (y0 - y, in_x), (y - y1, in_x)):
+        worst, fitted = 0.0, [x0, x1, y0, y1]
+        for f, (dist, band, coord, sign) in enumerate((
+                (x0 - x, in_y, x, 1.0), (x - x1, in_y, x, -1.0),
+                (y0 - y, in_x, y, 1.0), (y - y1, in_x, y, -1.0))):
             row = band & (dist > 0.0) & (dist < 1.25 * sp)
             if row.any():
                 worst = max(worst, float(np.max(np.abs(dist[row] / sp[row] - 0.5))))
-    return worst
+                fitted[f] = float(np.median(coord[row] + sign * 0.5 * sp[row]))
+        out.append({"name": st.name, "offset": worst, "x": fitted[:2], "y": fitted[2:]})
+    return out
+
+
+def structure_face_offset(scenario: Scenario, parts: Particles2D) -> float:
+    """The largest of ``structure_face_offsets`` (0 without structures)."""
+    return max((r["offset"] for r in structure_face_offsets(scenario, parts)), default=0.0)
 
 
 def _outside_structures(scenario: Scenario, x, y, margin: float = 0.0) -> np.ndarray:

@@ -70,7 +70,7 @@ from tews.outputs.dense import lerp_outputs
 from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
-from tews.setup2d import FACE_OFFSET_TOLERANCE, layout_2d, structure_face_offset
+from tews.setup2d import FACE_OFFSET_TOLERANCE, layout_2d, structure_face_offsets
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              settle_outflow, wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state
@@ -196,7 +196,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
                  np.full((len(scenario.outputs.transects), 2), np.nan), n0=n,
                  d_wet=wet_threshold(float(parts.depth0.max())),
                  extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0]),
-                        "structure_face_offset": structure_face_offset(scenario, parts)})
+                        "structure_faces": structure_face_offsets(scenario, parts)})
 
 
 def transect_lines(scenario: Scenario) -> np.ndarray:
@@ -867,14 +867,16 @@ def warn_lattice(scenario: Scenario) -> None:
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
          checkpoint_every: float | None = None, checkpoint_dir=None, resume_from=None):
     run = build_run_2d(scenario)
-    offset = run.extra["structure_face_offset"]
-    if offset > FACE_OFFSET_TOLERANCE:
-        warnings.warn(f"structures: a face lies {offset:.2f} spacings off where a wall's first "
-                      "row of water would stand (half a spacing): still water beside it starts "
-                      "out of balance and moves (0.31 m/s in 0.1 m of water at 0.6 spacings, "
-                      "docs/scenario.md); put the faces on the lattice's cell edges, "
-                      "x_min + k spacing (the result records structure_face_offset)",
-                      RuntimeWarning, stacklevel=3)
+    off = [r for r in run.extra["structure_faces"] if r["offset"] > FACE_OFFSET_TOLERANCE]
+    if off:
+        fits = "; ".join(f"{r['name']}: {r['offset']:.2f} spacings off, on the cell edges at "
+                         f"x {[round(v, 6) for v in r['x']]}, y {[round(v, 6) for v in r['y']]}"
+                         for r in off)
+        warnings.warn("structures: a face lies off where a wall's first row of water would "
+                      "stand (half a spacing): still water beside it starts out of balance and "
+                      "moves (0.31 m/s in 0.1 m of water at 0.6 spacings, docs/scenario.md); "
+                      f"put the faces on the lattice's cell edges ({fits}; the result records "
+                      "structure_face_offset)", RuntimeWarning, stacklevel=3)
     settled = {"settle_steps": 0, "settle_time_s": 0.0}
     if resume_from is None:  # on resume the checkpoint has the accelerations, force, stats
         accelerations(run)
@@ -963,7 +965,8 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "effects_ran": ",".join(k for k, v in scenario.effects.items() if v),
         "kernel": scenario.numerics.kernel,
         "h_factor": float(scenario.numerics.h_factor),
-        "structure_face_offset": float(run.extra["structure_face_offset"]),
+        "structure_face_offset": float(max((r["offset"] for r in run.extra["structure_faces"]),
+                                           default=0.0)),
         "lattice_stable": int(square_lattice_stable(scenario.numerics.kernel,
                                                     scenario.numerics.h_factor)),
         "mass_initial_kg": float(mass0),

@@ -200,17 +200,23 @@ def test_still_water_round_a_box_stays_at_rest():
     assert ds.attrs["structure_reflections"] == 0
 
 
-def test_a_box_off_the_lattice_is_reported():
-    """The same box 0.4 and 0.6 spacings off the lattice's cell edges: the run warns and
-    records the offset (tews.setup2d.structure_face_offset); its still water starts out of
-    balance (0.31 m/s within 0.5 s, against 1.14 m/s before the images)."""
+def test_a_box_off_the_lattice_is_reported_with_the_fitted_box():
+    """The same box 0.4 and 0.6 spacings off the lattice's cell edges: the run warns, names
+    the box on the cell edges nearest it, and records the offset (tews.setup2d.
+    structure_face_offsets); its still water starts out of balance (0.31 m/s within 0.5 s,
+    against 1.14 m/s before the images). The box the warning suggests is on the cell edges."""
     from tews.simulation2d import simulate_2d
 
     sc = _still_water_round_a_box([0.41, 0.61], [0.42, 0.57])
     sc["duration"] = 0.05
-    with pytest.warns(RuntimeWarning, match="spacings off"):
+    with pytest.warns(RuntimeWarning, match=r"b: 0.60 spacings off, on the cell edges at "
+                                            r"x \[0.4, 0.625\], y \[0.425, 0.575\]"):
         ds, _ = simulate_2d(sc)
     assert ds.attrs["structure_face_offset"] == pytest.approx(0.6)
+    fitted = _still_water_round_a_box([0.4, 0.625], [0.425, 0.575])
+    fitted["duration"] = 0.05
+    ds, _ = simulate_2d(fitted)
+    assert ds.attrs["structure_face_offset"] < 1e-9
 
 
 def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():

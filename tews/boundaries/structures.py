@@ -17,7 +17,8 @@ at rest (6e-5 m/s over 2 s) and the box feels no net force; before the images, t
 particles' static push held the water off the faces, the columns beside them read 31 mm too
 shallow, and the water reached 1.0 m/s within 0.5 s (found by a user's-eye test; tests/tews/
 test_2d_dam_break.py). A face off the cell edges still leaves its first row too near or too far
-from its mirrors (tews.setup2d.structure_face_offset, reported and warned about).
+from its mirrors (tews.setup2d.structure_face_offsets: reported, and warned about with the
+box on the nearest cell edges).
 
 The guard: the outline of each structure carries boundary particles (the paper's "new
 method", sph-nswe.md; Monaghan & Kos 1999) that push on water coming at a face fast, as the
