@@ -71,6 +71,19 @@ def arrival_time(time: np.ndarray, eta: np.ndarray, fraction: float = 0.05,
     return float(time[hit[0]]) if hit.size else None
 
 
+def _runup_extremes(ds) -> tuple[float | None, float | None]:
+    """(max_runup, min_runup): the 1D scalars, or in 2D the extremes over the transects (None
+    where nothing was recorded or no transect was ever wet)."""
+    out = []
+    for key, pick in (("max_runup", np.nanmax), ("min_runup", np.nanmin)):
+        values = ds[key].values if key in ds else None
+        if values is None or not np.isfinite(values).any():
+            out.append(None)
+        else:
+            out.append(_f(pick(values)))
+    return out[0], out[1]
+
+
 def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0.0) -> dict:
     """Headline results of a run, JSON-safe."""
     out: dict[str, Any] = {}
@@ -85,14 +98,8 @@ def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0
         out["tews_version"] = str(attrs["tews_version"])
     if "lattice_stable" in attrs:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(attrs["lattice_stable"])
-    for key, pick in (("max_runup", np.nanmax), ("min_runup", np.nanmin)):
-        if key not in ds:
-            out[key] = None
-        elif ds[key].ndim == 0:  # 1D: one shoreline
-            out[key] = _f(ds[key].values)
-        else:  # 2D: one per transect; the scalar is the extreme over them (the index column)
-            values = ds[key].values
-            out[key] = _f(pick(values)) if np.isfinite(values).any() else None
+    # 2D: one per transect; the scalar is the extreme over them (the index column)
+    out["max_runup"], out["min_runup"] = _runup_extremes(ds)
     if "transect" in ds.coords and "max_runup" in ds:
         out["transects"] = [{"name": name, "max_runup": _f(ds["max_runup"].values[i]),
                              "min_runup": _f(ds["min_runup"].values[i])}
@@ -200,8 +207,7 @@ def runup_json(ds, max_points: int | None = None) -> dict | None:
             for var in ("max_runup", "min_runup"):
                 item[var] = _f(ds[var].values[i]) if var in ds else None
             out["transects"].append(item)
-        top = summarize(ds)
-        out["max_runup"], out["min_runup"] = top["max_runup"], top["min_runup"]
+        out["max_runup"], out["min_runup"] = _runup_extremes(ds)
         return out
     out = {"units": {k: UNITS[k] for k in ("time", "shoreline_x", "runup")},
            "time": _series(time, stride)}

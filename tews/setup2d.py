@@ -149,11 +149,6 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
     return out
 
 
-def structure_face_offset(scenario: Scenario, parts: Particles2D) -> float:
-    """The largest of ``structure_face_offsets`` (0 without structures)."""
-    return max((r["offset"] for r in structure_face_offsets(scenario, parts)), default=0.0)
-
-
 def _outside_structures(scenario: Scenario, x, y, margin: float = 0.0) -> np.ndarray:
     """False for points inside a structure's box grown by ``margin`` on every side.
 

@@ -129,7 +129,7 @@ def pack_structures(scenario, spacing: float):
 
 
 @nb.njit(cache=True, inline="always")
-def _repulsion(xi, yi, hi, di, ui, vi, gravity, bx, by, bnx, bny, dp):
+def _repulsion(xi, yi, hi, ui, vi, bx, by, bnx, bny, dp):
     """(a_x, a_y) on a water particle from one boundary particle (scalars only)."""
     rx = xi - bx
     ry = yi - by
@@ -178,7 +178,7 @@ def _corner_guard(xi, yi, hi, ui, vi, cx, cy):
 
 
 @nb.njit(cache=True)
-def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, n, ax, ay,
+def add_structure_repulsion(boxes, bp, rho, x, y, u, v, h, vol, n, ax, ay,
                             force):
     """ax, ay += repulsion on every water particle near a structure; force[s] = (F_x, F_y).
 
@@ -214,7 +214,7 @@ def add_structure_repulsion(boxes, bp, gravity, rho, x, y, u, v, h, depth, vol, 
                 if abs(xi - bp[k, BP_X]) >= reach + bp[k, BP_DP] or \
                         abs(yi - bp[k, BP_Y]) >= reach + bp[k, BP_DP]:
                     continue
-                fx, fy = _repulsion(xi, yi, hi, depth[i], u[i], v[i], gravity, bp[k, BP_X],
+                fx, fy = _repulsion(xi, yi, hi, u[i], v[i], bp[k, BP_X],
                                     bp[k, BP_Y], bp[k, BP_NX], bp[k, BP_NY], bp[k, BP_DP])
                 sx += fx
                 sy += fy

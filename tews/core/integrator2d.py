@@ -394,8 +394,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     wall_guard(state[X], state[Y], state[U], state[V], state[H], n, bounds, is_wall, ax, ay)
     if flags[F_STRUCT] == 1:
         # the guard's reaction, then the water's pressure through the images
-        add_structure_repulsion(boxes, bp, g, config[C_RHO], state[X], state[Y], state[U],
-                                state[V], state[H], state[DEPTH], state[VOL], n, ax, ay, force)
+        add_structure_repulsion(boxes, bp, config[C_RHO], state[X], state[Y], state[U],
+                                state[V], state[H], state[VOL], n, ax, ay, force)
         for s in range(force.shape[0]):
             force[s, 0] += config[C_RHO] * box_push[s, 0]
             force[s, 1] += config[C_RHO] * box_push[s, 1]

@@ -509,8 +509,8 @@ def check_conical_island(spacing: float = 0.05, case: str = "B") -> list[dict]:
 from tews.validation.enet_grilli import check_enet_grilli  # noqa: E402  (its own module)
 
 # The dam break at half the paper's spacing (10,681 particles, about 15 s here). At the
-# paper's 0.01 m the peak comes 0.054 s after the lab's impact peak; from 0.006 m down it is
-# within 0.05 s. Since the structures' mirror images (session 12): 0.01 m 0.45 s / 32.8 N /
+# paper's 0.01 m the peak comes 0.054 s after the lab's impact peak; at 0.005 m it is within
+# 0.05 s. Since the structures' mirror images (session 12): 0.01 m 0.45 s / 32.8 N /
 # 16.8 %, 0.005 m 0.44 s / 32.1 N / 16.3 %. Measured in session 10 (dense output, before the
 # images), equal volumes, Johnson 1.18, peak time
 # on the lab clock (data 0.396 s) / peak (data 33.1 N) / force RMS: 0.01 m 0.45 s / 38.1 N /
