@@ -53,7 +53,9 @@ class Particles2D:
     depth0: np.ndarray
     h_const: np.ndarray
     h_max: np.ndarray
-    spacing: np.ndarray
+    spacing: np.ndarray  # sqrt(dx dy) of the particle's lattice cell
+    spacing_x: np.ndarray | None = None  # the cell's dx and dy
+    spacing_y: np.ndarray | None = None
 
 
 def bed_elevation_2d(scenario: Scenario, x, y) -> np.ndarray:
@@ -132,15 +134,17 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
     against 6e-5 m/s over 2 s with the faces on the cell edges). tews.simulation2d warns.
     """
     out = []
-    x, y, sp = parts.x, parts.y, parts.spacing
+    x, y = parts.x, parts.y
+    sx = parts.spacing if parts.spacing_x is None else parts.spacing_x
+    sy = parts.spacing if parts.spacing_y is None else parts.spacing_y
     for st in scenario.structures:
         (x0, x1), (y0, y1) = st.x, st.y
         in_y = (y > y0) & (y < y1)
         in_x = (x > x0) & (x < x1)
         worst, fitted = 0.0, [x0, x1, y0, y1]
-        for f, (dist, band, coord, sign) in enumerate((
-                (x0 - x, in_y, x, 1.0), (x - x1, in_y, x, -1.0),
-                (y0 - y, in_x, y, 1.0), (y - y1, in_x, y, -1.0))):
+        for f, (dist, band, coord, sign, sp) in enumerate((
+                (x0 - x, in_y, x, 1.0, sx), (x - x1, in_y, x, -1.0, sx),
+                (y0 - y, in_x, y, 1.0, sy), (y - y1, in_x, y, -1.0, sy))):
             row = band & (dist > 0.0) & (dist < 1.25 * sp)
             if row.any():
                 worst = max(worst, float(np.max(np.abs(dist[row] / sp[row] - 0.5))))
@@ -164,15 +168,48 @@ def _outside_structures(scenario: Scenario, x, y, margin: float = 0.0) -> np.nda
     return keep
 
 
-def _lattice(box_x, box_y, spacing):
-    nx = max(int(round((box_x[1] - box_x[0]) / spacing)), 1)
-    ny = max(int(round((box_y[1] - box_y[0]) / spacing)), 1)
-    dx = (box_x[1] - box_x[0]) / nx
-    dy = (box_y[1] - box_y[0]) / ny
-    xs = box_x[0] + (np.arange(nx) + 0.5) * dx
-    ys = box_y[0] + (np.arange(ny) + 0.5) * dy
+def _axis_cells(lo: float, hi: float, spacing: float, cuts=()):
+    """Cell centres and widths along one axis of [lo, hi]: each interval between consecutive
+    ``cuts`` (the structures' faces inside it) gets a whole number of cells, round(width /
+    spacing) and at least one, so every cut is a cell edge. A cut nearer than half a spacing
+    to the previous one (or to hi) is dropped: it would make cells thinner than half a
+    spacing."""
+    edges = [lo]
+    for c in sorted(cuts):
+        if c - edges[-1] >= 0.5 * spacing and hi - c >= 0.5 * spacing:
+            edges.append(float(c))
+    edges.append(hi)
+    centres, widths = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        n = max(int(round((b - a) / spacing)), 1)
+        d = (b - a) / n
+        centres.append(a + (np.arange(n) + 0.5) * d)
+        widths.append(np.full(n, d))
+    return np.concatenate(centres), np.concatenate(widths)
+
+
+def _lattice(box_x, box_y, spacing, cuts_x=(), cuts_y=()):
+    """Cell centres of a lattice over the box, its cells fitted to the box's sides and to the
+    ``cuts`` lines (``_axis_cells``): per point x, y, and its cell's dx, dy."""
+    xs, wx = _axis_cells(box_x[0], box_x[1], spacing, cuts_x)
+    ys, wy = _axis_cells(box_y[0], box_y[1], spacing, cuts_y)
     gx, gy = np.meshgrid(xs, ys)
-    return gx.ravel(), gy.ravel(), dx, dy
+    dx, dy = np.meshgrid(wx, wy)
+    return gx.ravel(), gy.ravel(), dx.ravel(), dy.ravel()
+
+
+def _structure_cuts(scenario: Scenario, box_x, box_y, spacing):
+    """The x and y lines of the faces of the structures within reach of the box (a kernel's
+    support of 3 spacings): the lines the box's lattice fits its cells to, so the first row of
+    water stands half a cell off each face, as at a wall (structure_face_offsets)."""
+    reach = 3.0 * spacing
+    cuts_x, cuts_y = [], []
+    for st in scenario.structures:
+        if (st.x[1] > box_x[0] - reach and st.x[0] < box_x[1] + reach
+                and st.y[1] > box_y[0] - reach and st.y[0] < box_y[1] + reach):
+            cuts_x += [c for c in st.x if box_x[0] < c < box_x[1]]
+            cuts_y += [c for c in st.y if box_y[0] < c < box_y[1]]
+    return cuts_x, cuts_y
 
 
 def layout_2d(scenario: Scenario) -> Particles2D:
@@ -181,7 +218,8 @@ def layout_2d(scenario: Scenario) -> Particles2D:
     dom_x, dom_y = scenario.domain.x, scenario.domain.y
     lattices = []  # (x, y, dx, dy) per zone
     if num.volumes == "variable":
-        x, y, dx, dy = _lattice(dom_x, dom_y, num.spacing)
+        x, y, dx, dy = _lattice(dom_x, dom_y, num.spacing,
+                                *_structure_cuts(scenario, dom_x, dom_y, num.spacing))
         lattices.append((x, y, dx, dy))
     else:
         boxes = [(dom_x, dom_y)] + [(r.x, r.y) for r in scenario.water.regions]
@@ -198,22 +236,30 @@ def layout_2d(scenario: Scenario) -> Particles2D:
             if depth_of[k] <= DRY_DEPTH:
                 continue
             s = num.spacing * math.sqrt(d_max / depth_of[k])
-            x, y, dx, dy = _lattice(bxs, bys, s)
+            x, y, dx, dy = _lattice(bxs, bys, s, *_structure_cuts(scenario, bxs, bys, s))
             keep = _zone_of(scenario, x, y) == k
-            lattices.append((x[keep], y[keep], dx, dy))
+            lattices.append((x[keep], y[keep], dx[keep], dy[keep]))
     parts = {k: [] for k in ("x", "y", "u", "v", "volume", "depth0", "h_const", "h_max",
-                             "spacing")}
+                             "spacing", "spacing_x", "spacing_y")}
     floor = max(num.min_depth_factor, 1e-12)
     h_fit = basin_h_cap(scenario)
     for x, y, dx, dy in lattices:
-        keep = _outside_structures(scenario, x, y, 0.25 * min(dx, dy))
-        x, y = x[keep], y[keep]
+        if x.size == 0:
+            continue
+        keep = _outside_structures(scenario, x, y, 0.25 * float(min(dx.min(), dy.min())))
+        x, y, dx, dy = x[keep], y[keep], dx[keep], dy[keep]
         zb = bed_elevation_2d(scenario, x, y) + _slide_rise(scenario, x, y)
         level, u, v = initial_fields_2d(scenario, x, y)
         d0 = np.maximum(level - zb, 0.0)
         wet = d0 > DRY_DEPTH
-        h0 = num.h_factor * math.sqrt(dx * dy)
-        norm = lattice_sum_2d(num.kernel, dx, dy, h0)
+        dx, dy = dx[wet], dy[wet]
+        h0 = num.h_factor * np.sqrt(dx * dy)
+        norm = np.empty(dx.size)
+        cells, which = np.unique(np.stack([dx, dy]), axis=1, return_inverse=True)
+        for c in range(cells.shape[1]):
+            cdx, cdy = float(cells[0, c]), float(cells[1, c])
+            norm[which == c] = lattice_sum_2d(num.kernel, cdx, cdy,
+                                              num.h_factor * math.sqrt(cdx * cdy))
         d0 = d0[wet]
         parts["x"].append(x[wet])
         parts["y"].append(y[wet])
@@ -222,8 +268,10 @@ def layout_2d(scenario: Scenario) -> Particles2D:
         parts["volume"].append(d0 * dx * dy / norm)
         parts["depth0"].append(d0)
         parts["h_const"].append(h0 * np.sqrt(d0))
-        parts["h_max"].append(np.full(d0.size, min(h0 / math.sqrt(floor), h_fit)))
-        parts["spacing"].append(np.full(d0.size, math.sqrt(dx * dy)))
+        parts["h_max"].append(np.minimum(h0 / math.sqrt(floor), h_fit))
+        parts["spacing"].append(np.sqrt(dx * dy))
+        parts["spacing_x"].append(dx)
+        parts["spacing_y"].append(dy)
     out = {k: np.concatenate(v).astype(np.float64) for k, v in parts.items()}
     if out["x"].size == 0:
         raise ValueError("water: the scenario has no water in the domain (every column is dry)")

@@ -873,10 +873,12 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                          f"x {[round(v, 6) for v in r['x']]}, y {[round(v, 6) for v in r['y']]}"
                          for r in off)
         warnings.warn("structures: a face lies off where a wall's first row of water would "
-                      "stand (half a spacing): still water beside it starts out of balance and "
-                      "moves (0.31 m/s in 0.1 m of water at 0.6 spacings, docs/scenario.md); "
-                      f"put the faces on the lattice's cell edges ({fits}; the result records "
-                      "structure_face_offset)", RuntimeWarning, stacklevel=3)
+                      "stand (half a cell): the lattice could not be fitted to it, because it "
+                      "lies within half a spacing of another structure's face line or of a "
+                      "domain side, and still water beside it starts out of balance and moves "
+                      "(0.31 m/s in 0.1 m of water at 0.6 spacings, docs/scenario.md); move "
+                      f"the face onto the lattice's cell edges or onto the other line ({fits}; "
+                      "the result records structure_face_offset)", RuntimeWarning, stacklevel=3)
     settled = {"settle_steps": 0, "settle_time_s": 0.0}
     if resume_from is None:  # on resume the checkpoint has the accelerations, force, stats
         accelerations(run)

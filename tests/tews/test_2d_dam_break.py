@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 
 import numpy as np
 import pytest
@@ -199,22 +200,60 @@ def test_still_water_round_a_box_stays_at_rest():
     assert ds.attrs["structure_reflections"] == 0
 
 
-def test_a_box_off_the_lattice_is_reported_with_the_fitted_box():
-    """The same box 0.4 and 0.6 spacings off the lattice's cell edges: the run warns, names
-    the box on the cell edges nearest it, and records the offset (tews.setup2d.
-    structure_face_offsets); its still water starts out of balance (0.31 m/s within 0.5 s,
-    against 1.14 m/s before the images). The box the warning suggests is on the cell edges."""
+def test_a_box_off_the_lattice_gets_a_lattice_fitted_to_its_faces():
+    """The same box 0.4 and 0.6 spacings off the domain's lattice: the layout fits its cells
+    to the faces (tews.setup2d._axis_cells: whole cells between the face lines), so the first
+    row stands half a cell off every face and the water stays at rest. Before the fit (session
+    12) the run warned and its still water reached 0.31 m/s within 0.5 s."""
+    from tews.scenario import Scenario
+    from tews.setup2d import layout_2d
+    from tews.simulation2d import simulate_2d
+
+    box_x, box_y = [0.41, 0.61], [0.42, 0.57]
+    sc = _still_water_round_a_box(box_x, box_y)
+    parts = layout_2d(Scenario.model_validate(sc))
+    # every face is a cell edge: the columns beside it stand half their cell off it
+    in_y = (parts.y > box_y[0]) & (parts.y < box_y[1])
+    in_x = (parts.x > box_x[0]) & (parts.x < box_x[1])
+    for dist, band, cell in ((box_x[0] - parts.x, in_y, parts.spacing_x),
+                             (parts.x - box_x[1], in_y, parts.spacing_x),
+                             (box_y[0] - parts.y, in_x, parts.spacing_y),
+                             (parts.y - box_y[1], in_x, parts.spacing_y)):
+        row = band & (dist > 0) & (dist < cell)
+        assert row.sum() >= 5 and np.allclose(dist[row], 0.5 * cell[row], rtol=0, atol=1e-12)
+    # the cells stretch by under 3 % to fit (0.024375-0.025625 m), and the depth sums still
+    # read the still depth: the volumes carry each cell's area
+    assert np.all(np.abs(parts.spacing_x / 0.025 - 1) < 0.03)
+    assert np.all(np.abs(parts.spacing_y / 0.025 - 1) < 0.03)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message="structures:", category=RuntimeWarning)
+        ds, _ = simulate_2d(sc)
+    assert ds.attrs["structure_face_offset"] < 1e-9
+    # measured: 0.0017 m/s within 0.5 s (and no more over 2 s), where the cells' widths jump
+    # by 2.5 % at the face lines; the old layout 0.31 m/s
+    assert ds.attrs["max_speed_m_s"] < 5e-3
+    assert np.nanmax(np.abs(ds["eta"].values)) < 2e-4
+
+
+def test_a_face_the_lattice_cannot_fit_is_reported():
+    """A face within half a spacing of another structure's face line cannot get its own cell
+    edge (it would leave cells thinner than half a spacing): the run warns, names the box
+    moved onto the cell edges nearest it, and records the offset (tews.setup2d.
+    structure_face_offsets). The box the warning suggests is fitted."""
     from tews.simulation2d import simulate_2d
 
     sc = _still_water_round_a_box([0.41, 0.61], [0.42, 0.57])
+    a = {"name": "a", "kind": "box", "x": [0.2, 0.4], "y": [0.3, 0.45]}
+    sc["structures"] = [a, {"name": "b", "kind": "box", "x": [0.41, 0.6], "y": [0.6, 0.8]}]
     sc["duration"] = 0.05
-    with pytest.warns(RuntimeWarning, match=r"b: 0.60 spacings off, on the cell edges at "
-                                            r"x \[0.4, 0.625\], y \[0.425, 0.575\]"):
+    with pytest.warns(RuntimeWarning, match=r"b: 0.40 spacings off, on the cell edges at "
+                                            r"x \[0.4, 0.6\], y \[0.6, 0.8\]"):
         ds, _ = simulate_2d(sc)
-    assert ds.attrs["structure_face_offset"] == pytest.approx(0.6)
-    fitted = _still_water_round_a_box([0.4, 0.625], [0.425, 0.575])
-    fitted["duration"] = 0.05
-    ds, _ = simulate_2d(fitted)
+    assert ds.attrs["structure_face_offset"] == pytest.approx(0.4)
+    sc["structures"][1]["x"] = [0.4, 0.6]
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message="structures:", category=RuntimeWarning)
+        ds, _ = simulate_2d(sc)
     assert ds.attrs["structure_face_offset"] < 1e-9
 
 

@@ -77,22 +77,42 @@ def _landed_series(sc, times):
 
 
 def test_blended_records_match_landed_steps():
+    """Each record against the one a landed step gives from the same state: at every output
+    time t_o the run stops at the last state before it (t_a), one copy takes the full step
+    past it and blends, the other lands on t_o. (Two whole runs, one landing every 0.01 s,
+    drift apart by truncation error through the impact, so their records differ by 2.5-12 %
+    of the peak force, varying with the spacing and the layout: that measures the
+    trajectories, not the blend.)"""
     sc = _column(gauges=[{"name": "p", "x": 0.814, "y": 0.305}], gauge_dt=0.01)
     ds, run = simulate_2d(copy.deepcopy(sc))
-    times = ds["time"].values
-    gauge, force, landed = _landed_series(sc, times)
+    _, _, landed = _landed_series(sc, ds["time"].values)
     assert landed.steps > run.steps  # the landings cost steps; dense output does not
-    u_dense = ds["u"].values[0]
-    u_landed = gauge[2, 0]
-    wet = np.isfinite(u_dense) & np.isfinite(u_landed)
-    assert wet.sum() > 20
-    # the two runs' trajectories drift apart by truncation error (measured 0.009 m/s; the
-    # bore's speed at the probe is ~1.9 m/s, 1.9 % of the peak force)
-    assert np.max(np.abs(u_dense[wet] - u_landed[wet])) < 0.02
-    f_dense = ds["force_x"].values[0]
-    peak = np.nanmax(np.abs(force[0, 0]))
-    assert peak > 1.0
-    assert np.max(np.abs(f_dense - force[0, 0])) < 0.04 * peak
+
+    run = build_run_2d(load_scenario(copy.deepcopy(sc)))
+    accelerations(run)
+    gauges = GaugeWriter2D(run, 1)
+    du, dimpulse, peak = [], [], 0.0
+    for t_o in ds["time"].values[1:]:
+        advance(run, float(t_o), ig.SHORT)
+        if run.t >= t_o:
+            continue
+        other = copy.deepcopy(run)
+        a = (gauges.sample(run), ForceWriter.sample(ForceWriter(run, 1), run))
+        advance(run, float(t_o), ig.PASS)
+        b = (gauges.sample(run), ForceWriter.sample(ForceWriter(run, 1), run))
+        w = (t_o - a[1][0]) / (b[1][0] - a[1][0])
+        gauge, (_, impulse, _) = lerp_outputs(a[0], b[0], w), ForceWriter.blend(a[1], b[1], w)
+        advance(other, float(t_o), ig.LAND)
+        du.append(abs(gauge[2, 0] - gauges.sample(other)[2, 0]))
+        dimpulse.append(abs(impulse[0, 0] - other.impulse[0, 0]))
+        peak = max(peak, abs(other.force[0, 0]))
+    assert len(du) > 50 and peak > 10.0
+    # measured 0.011 m/s at most (the bore's speed at the probe ~1.9 m/s)
+    assert np.nanmax(du) < 0.02
+    # a record is the interval mean of the force, impulse / gauge_dt: its error from the blend
+    # measured 0.24 N at most, 0.5 % of the peak force (the force itself, within one step of
+    # the impact, differs by up to 2.1 N)
+    assert max(dimpulse) / 0.01 < 0.02 * peak
 
 
 def test_interval_mean_forces_add_up_to_the_impulse():
