@@ -3,6 +3,20 @@
 Particles are water columns on a lattice over the wet part of the domain, minus the footprints
 of the structures (cell centres x = x_min + (k + 1/2) dx, y likewise; dry cells get none).
 
+The lattice is fitted to the structures (``_axis_cells``, since session 13): the faces of the
+structures within reach of a lattice's box cut each axis into intervals, and each interval
+gets a whole number of cells, round(width / spacing), its dx (or dy) stretched or squeezed to
+fit. So every face is a cell edge and the first row of water stands half a cell off it, as at a
+wall, which is where the structure's mirror images (tews.boundaries.structures) balance it.
+Measured: 0.1 m of still water round a 0.2 x 0.15 m box 0.4-0.6 spacings off the domain's
+lattice (spacing 0.025 m) keeps under 0.0017 m/s over 2 s (the cells' widths jump by 2.5 % at
+the face lines), against 0.31 m/s within 0.5 s on the unfitted lattice; the dam break's 1 cm
+wet bed on its own (spacing 0.055 m), 0.0094 m/s within 0.5 s against 0.084 m/s. Each column's
+volume carries its cell's area, so "equal" volumes differ by the cells' areas (the dam
+break's bed: -12 to +20 %). A face line within half a spacing of another (or of the box's
+side) is dropped rather than leave cells thinner than that; structure_face_offsets reports
+such a face. Without structures the lattice is the plain one, bitwise.
+
 - ``numerics.volumes = "variable"`` (the default): one lattice of spacing ``numerics.spacing``
   (adjusted to fit the domain a whole number of times in x and in y), each column carrying
   V_k = d0_k dx dy / S, so resolution is the same in shallow and deep water (the paper's
@@ -126,12 +140,14 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
     the box with each face moved there (the cell edge half a spacing beyond the first row).
 
     A box's mirror images (tews.boundaries.structures.add_structure_images) hold still water
-    at rest when the first row stands half a spacing off each face, as at a wall: a face on
-    the lattice's cell edges (x_min + k spacing). Off them the first row stands anywhere from
-    a quarter to 1.25 spacings off, the columns there and their mirrors are too close or too
-    far apart, and still water beside the face starts out of balance (measured: 0.1 m round a
-    0.2 x 0.15 m box 0.4-0.6 spacings off the lattice, spacing 0.025 m: 0.31 m/s within 0.5 s,
-    against 6e-5 m/s over 2 s with the faces on the cell edges). tews.simulation2d warns.
+    at rest when the first row stands half a cell off each face, as at a wall: a face on the
+    lattice's cell edges, which the layout makes every face it can fit (the module
+    docstring; s is then the cell's width across the face). A face it cannot fit (within
+    half a spacing of another face line) has its first row anywhere from a quarter to 1.25
+    spacings off, the columns there and their mirrors are too close or too far apart, and
+    still water beside the face starts out of balance (measured on the unfitted lattice:
+    0.1 m round a 0.2 x 0.15 m box 0.4-0.6 spacings off, spacing 0.025 m: 0.31 m/s within
+    0.5 s). tews.simulation2d warns.
     """
     out = []
     x, y = parts.x, parts.y

@@ -281,15 +281,16 @@ def settle(run: Run1D, max_steps: int = 3000, chunk: int = 100, damping: float =
             "settle_outflow_kg": settle_outflow(volume0, float(run.state[ig.VOL, :run.n].sum()))}
 
 
-def settle_outflow(volume0: float, volume1: float) -> float:
-    """The mass that left while settling (1D and 2D), warned about when there is any."""
+def settle_outflow(volume0: float, volume1: float, rho: float = RHO) -> float:
+    """The mass that left while settling (1D and 2D), warned about when there is any; rho:
+    the mass per unit of particle volume (tews.simulation2d.column_mass_per_volume in 2D)."""
     lost = max(volume0 - volume1, 0.0)
     if lost > 1e-12 * volume0:
-        warnings.warn(f"settling the still water lost {RHO * lost:.4g} kg "
+        warnings.warn(f"settling the still water lost {rho * lost:.4g} kg "
                       f"({100 * lost / volume0:.3g} % of it) through an open end before t = 0: "
                       "an open end only lets water out, and the run starts from what is left "
                       "(the result's settle_outflow_kg)", RuntimeWarning, stacklevel=3)
-    return RHO * lost
+    return rho * lost
 
 
 def _update_slide_buf(run: Run1D) -> None:

@@ -70,7 +70,8 @@ from tews.outputs.dense import lerp_outputs
 from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
-from tews.setup2d import FACE_OFFSET_TOLERANCE, layout_2d, structure_face_offsets
+from tews.setup2d import (FACE_OFFSET_TOLERANCE, lattice_sum_2d, layout_2d,
+                          structure_face_offsets)
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              settle_outflow, wet_threshold)
 from tews.sources.landslide import held_slides, pack_slides, slide_state
@@ -163,7 +164,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     config[ig.C_YLO], config[ig.C_YHI] = scenario.domain.y
     config[ig.C_CFL] = num.cfl
     config[ig.C_DT] = num.dt or 0.0
-    config[ig.C_RHO] = RHO
+    config[ig.C_RHO] = column_mass_per_volume(scenario)
     eff = scenario.effects
     flags = np.zeros(ig.N_FLAGS, dtype=np.int64)
     flags[ig.F_KERNEL] = KERNEL_IDS[num.kernel]
@@ -197,6 +198,27 @@ def build_run_2d(scenario: Scenario) -> Run2D:
                  d_wet=wet_threshold(float(parts.depth0.max())),
                  extra={"n_structures": ns, "n_boundary_particles": int(bp.shape[0]),
                         "structure_faces": structure_face_offsets(scenario, parts)})
+
+
+def column_mass_per_volume(scenario: Scenario) -> float:
+    """The mass of a water column per unit of its particle volume V, rho S: what turns the
+    columns' accelerations into the force of the water on a structure (C_RHO), and their
+    volumes into the result's masses (kg) and energies.
+
+    The layout gives column k the volume V_k = d0_k dx dy / S, S the kernel's sum over the
+    square lattice (tews.setup2d.lattice_sum_2d; h = h_factor sqrt(dx dy)), so that the depth
+    summation reads the laid depth d0_k. The water the column stands for, and whose depth and
+    velocity the momentum equation moves, is d0_k dx dy: rho V_k S. With rho V_k alone a
+    kernel whose lattice sum is off 1 gives forces off by 1 / S: Johnson at h_factor 1.3 has S
+    = 1.050 and its hydrostatic force on a wall-to-wall box read -5.0 % (-4.9 % at half the
+    spacing, not converging: S depends on h / spacing only; the lattice sum across the face
+    predicts 1 / S = 0.952; test_structure_force_is_the_hydrostatic_force_at_rest); at the
+    dam break's h_factor 1.18, S = 1.058. The quintic at 1.25-1.3 has S = 1.0000. Cells
+    stretched to fit a structure (tews.setup2d._axis_cells) have their own S, within 0.6 % of
+    the square's for Johnson 1.18 at the dam break's 1.2 : 1 cells; the square's is taken.
+    """
+    num = scenario.numerics
+    return RHO * lattice_sum_2d(num.kernel, 1.0, 1.0, num.h_factor)
 
 
 def transect_lines(scenario: Scenario) -> np.ndarray:
@@ -455,7 +477,8 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
             "settle_final_speed": speed, "settle_final_acceleration": acc,
             "settle_converged": converged, "settle_failure": failure,
-            "settle_outflow_kg": settle_outflow(volume0, float(run.state[ig.VOL, :run.n].sum()))}
+            "settle_outflow_kg": settle_outflow(volume0, float(run.state[ig.VOL, :run.n].sum()),
+                                                run.config[ig.C_RHO])}
 
 
 def rest_drift(run: Run2D, t_end: float, every: float = 1.0) -> tuple[float, float]:
@@ -561,7 +584,7 @@ def energy(run: Run2D):
     """(mass, kinetic, potential, momentum x, momentum y), the bed from ``column_bed`` (over a
     grid bed the energy the dynamics conserves)."""
     s, n = run.state, run.n
-    return ig.energy_2d(s, n, run.config[ig.C_G], column_bed(run), RHO)
+    return ig.energy_2d(s, n, run.config[ig.C_G], column_bed(run), run.config[ig.C_RHO])
 
 
 # ------------------------------------------------------------------------- output writers
@@ -973,8 +996,9 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                                                     scenario.numerics.h_factor)),
         "mass_initial_kg": float(mass0),
         "mass_final_kg": float(mass1),
-        "mass_outflow_kg": RHO * out_volume,
-        "mass_relative_error": float(abs(mass1 + RHO * out_volume - mass0) / mass0),
+        "mass_outflow_kg": float(run.config[ig.C_RHO] * out_volume),
+        "mass_relative_error": float(abs(mass1 + run.config[ig.C_RHO] * out_volume - mass0)
+                                     / mass0),
         "energy_initial_J": float(e0),
         "energy_final_J": float(e1),
         "energy_relative_change": float((e1 - e0) / max(abs(e0), 1e-300)),

@@ -47,12 +47,20 @@ def test_velocity_series_starts_at_the_bore_not_at_the_gate():
     assert tv[0] < ritter_arrival
 
 
-def test_structure_force_is_the_hydrostatic_force_at_rest():
-    """A box from wall to wall holding 0.1 m of water (dry beyond it), spacing 0.02 m: the
-    water's push on it, averaged over 1-2 s (one sloshing period of the start-up), is
-    0.5 rho g d^2 W = 9.81 N; measured -5.0 % (-4.9 % at spacing 0.01 m) since the box's mirror
-    images carry it (session 12); with the boundary particles' static push before them +2.8 %
-    (-1.1 %), and +5.1 % / +0.7 % before the one-Newton-sum depth solve of 28b808b."""
+@pytest.mark.parametrize("kernel, h_factor", [("johnson", 1.3), ("quintic", 1.25)])
+def test_structure_force_is_the_hydrostatic_force_at_rest(kernel, h_factor):
+    """A box from wall to wall, 0.3 m thick, holding 0.1 m of water (dry beyond it), spacing
+    0.02 m: the
+    water stays at rest and its push on the box, averaged over 1-2 s, is 0.5 rho g d^2 W =
+    9.81 N. Measured (session 13): 0.00 % for both kernels (and at spacing 0.01 m). Two fixes got there. The columns' mass is rho V S
+    (tews.simulation2d.column_mass_per_volume; with rho V alone Johnson 1.3 read -5.0 %, -4.9 %
+    at 0.01 m: 1 / S, S = 1.050 its lattice sum). The box's images are completed beyond the
+    walls it touches (tews.boundaries.structures.add_structure_images; without them the
+    quintic read -7.7 %, -3.5 % at 0.01 m, and the water beside the corners reached
+    0.24 m/s). A box thinner than two reaches of the images (here 0.1 m, 5 spacings; the
+    quintic's reach is 4.5) still gives its dry far face a share of the images deep inside
+    (the softmin weights): the force reads the same, the water moves at 0.0026 m/s (1.6e-7
+    at spacing 0.01 m)."""
     from tews.simulation2d import simulate_2d
 
     d0, width = 0.1, 0.2
@@ -60,9 +68,9 @@ def test_structure_force_is_the_hydrostatic_force_at_rest():
           "bed": {"kind": "flat", "z": 0.0},
           "water": {"level": 0.0, "regions": [{"x": [0.0, 0.5], "y": [0.0, width], "level": d0}]},
           "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
-          "structures": [{"name": "dam", "kind": "box", "x": [0.5, 0.6], "y": [0.0, width]}],
+          "structures": [{"name": "dam", "kind": "box", "x": [0.5, 0.8], "y": [0.0, width]}],
           "physics": {"gravity": 9.81, "manning": 0.0, "viscosity": {"alpha": 0.5, "epsilon": 0.01}},
-          "numerics": {"spacing": 0.02, "kernel": "johnson", "h_factor": 1.3, "dt": None,
+          "numerics": {"spacing": 0.02, "kernel": kernel, "h_factor": h_factor, "dt": None,
                        "cfl": 0.25},
           "duration": 2.0, "outputs": {"gauges": [{"name": "G", "x": 0.25, "y": 0.1}],
                                        "gauge_dt": 0.05}}
@@ -70,7 +78,13 @@ def test_structure_force_is_the_hydrostatic_force_at_rest():
     t, f = ds["time"].values, ds["force_x"].values[0]
     exact = 0.5 * 1000.0 * 9.81 * d0 ** 2 * width
     mean = float(f[(t > 1.0 + 1e-9)].mean())
-    assert abs(mean - exact) <= 0.08 * exact, (mean, exact)
+    assert abs(mean - exact) <= 0.005 * exact, (mean, exact)
+    # the quintic at 1.25 is inside its stable window of the square lattice (tews.lattice):
+    # 2e-10 m/s; Johnson at 1.3 is not, and round-off grows in the whole basin (0.0015 m/s
+    # by 2 s, the interior's columns alike); before the corners' images 0.17-0.24 m/s
+    assert ds.attrs["max_speed_m_s"] < (1e-6 if kernel == "quintic" else 5e-3)
+    # the result's mass is the water laid: 0.1 m x 0.5 m x 0.2 m
+    assert ds.attrs["mass_initial_kg"] == pytest.approx(1000.0 * d0 * 0.5 * width, rel=1e-9)
     assert np.all(run.state[0, :run.n] < 0.5)
 
 

@@ -12,13 +12,17 @@ box is the push of its images on the real columns,
     F_s = - sum_i m_i sum_{j image of s} a_ij,   m_i = rho V_i
 
 (booked by the pair loop, tews.core.momentum2d.pair_forces_2d), plus the reaction of the guard
-below. With the faces on the lattice's cell edges, 0.1 m of still water round a 0.2 m box stays
-at rest (6e-5 m/s over 2 s) and the box feels no net force; before the images, the boundary
+below. The images balance the water when its first row stands half a cell off each face, as
+at a wall, so the layout fits its cells to the faces (tews.setup2d._axis_cells). Then 0.1 m
+of still water round a 0.2 m box stays at rest (6e-5 m/s over 2 s with the box on the
+domain's lattice, 0.0017 m/s 0.4-0.6 spacings off it, where the cells stretch by 2.5 %) and
+the box feels no net force; before the images, the boundary
 particles' static push held the water off the faces, the columns beside them read 31 mm too
 shallow, and the water reached 1.0 m/s within 0.5 s (found by a user's-eye test; tests/tews/
-test_2d_dam_break.py). A face off the cell edges still leaves its first row too near or too far
-from its mirrors (tews.setup2d.structure_face_offsets: reported, and warned about with the
-box on the nearest cell edges).
+test_2d_dam_break.py). A face the layout cannot fit (within half a spacing of another face
+line or of a domain side) leaves its first row too near or too far from its mirrors
+(tews.setup2d.structure_face_offsets: reported, and warned about with the box on the nearest
+cell edges).
 
 The guard: the outline of each structure carries boundary particles (the paper's "new
 method", sph-nswe.md; Monaghan & Kos 1999) that push on water coming at a face fast, as the
@@ -246,7 +250,14 @@ def _face_weight(px, py, x0, x1, y0, y1, face, eps, wet):
     d1 = x1 - px
     d2 = py - y0
     d3 = y1 - py
-    dmin = min(min(d0, d1), min(d2, d3))
+    # the nearest wet face: a point beyond a dry side (a wall ghost's image, below) is nearer
+    # that side than any wet face, and measured from it every weight could underflow
+    dmin = math.inf
+    for d, ok in ((d0, wet[0]), (d1, wet[1]), (d2, wet[2]), (d3, wet[3])):
+        if ok > 0.0:
+            dmin = min(dmin, d)
+    if dmin == math.inf:
+        return 0.0
     e0 = wet[0] * math.exp(-(d0 - dmin) / eps)
     e1 = wet[1] * math.exp(-(d1 - dmin) / eps)
     e2 = wet[2] * math.exp(-(d2 - dmin) / eps)
@@ -277,8 +288,18 @@ def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcod
     or rounded a corner). Reach: within IMAGE_MARGIN kappa max(h_i, h_max) of the face, h_max
     the largest h of the water within its own reach of the box (a partner of larger h reaches
     farther). Images of weight below IMAGE_MIN_WEIGHT are not made.
+
+    A box against a side of the domain also mirrors the walls' images beyond that side
+    (slots n .. k on entry, tews.boundaries.walls.build_images) across the faces that meet
+    it: the double mirrors at the corner, as the box continues in the walls' mirror. Their
+    codes compose the two reflections (the axis and velocity bits toggle). Measured: still
+    water against a wall-to-wall box stays at rest (2e-10 m/s; 0.24 m/s without them) and
+    the box's force is the hydrostatic one to 0.01 % (-7.7 % without them, quintic, spacing
+    0.02 m). A box thinner than two reaches, water on one side only, gives its dry far face a
+    share of the images deep inside (0.0026 m/s at 0.1 m and spacing 0.02 m).
     """
     cap = tx.shape[0]
+    n_walls = k  # the walls' images end here (tews.boundaries.walls.build_images)
     for s in range(boxes.shape[0]):
         x0, x1, y0, y1, eps = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3], boxes[s, 4]
         h_near = 0.0
@@ -316,6 +337,46 @@ def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcod
                     gy = 2.0 * (y0 if face == 2 else y1) - yi
                     code = c_y
                 if dist <= 0.0 or dist >= min(reach, width):
+                    continue
+                w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
+                if w < IMAGE_MIN_WEIGHT:
+                    continue
+                if k < cap:
+                    tw[k] = w
+                    k = _put_image(i, gx, gy, code, k, tx, ty, tsrc, tcode)
+                else:
+                    k += 1
+        # A box against a side of the domain: beyond that side the walls' images continue the
+        # water, and the box (mirrored there too) continues with them, so the images of the
+        # face beside a side are completed by the mirrors of the walls' images beyond it
+        # (the double mirrors at the corner where face and side meet). Without them the
+        # face's family of images ended at the side and pushed the water beside the corner
+        # into it: 0.1 m of still water against a wall-to-wall box (quintic, spacing 0.02 m)
+        # reached 0.24 m/s there, and the box's hydrostatic force read -7.7 %.
+        for j in range(n, min(n_walls, cap)):
+            xj = tx[j]
+            yj = ty[j]
+            i = tsrc[j]
+            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
+            for face in range(4):
+                if face < 2:
+                    if not ((yj <= y0 and wet[2] == 0.0) or (yj >= y1 and wet[3] == 0.0)):
+                        continue
+                    dist = x0 - xj if face == 0 else xj - x1
+                    width = x1 - x0
+                    gx = 2.0 * (x0 if face == 0 else x1) - xj
+                    gy = yj
+                    # mirrors compose: the axis and velocity bits toggle
+                    code = tag | ((tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)) ^ 5)
+                else:
+                    if not ((xj <= x0 and wet[0] == 0.0) or (xj >= x1 and wet[1] == 0.0)):
+                        continue
+                    dist = y0 - yj if face == 2 else yj - y1
+                    width = y1 - y0
+                    gx = xj
+                    gy = 2.0 * (y0 if face == 2 else y1) - yj
+                    code = tag | ((tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)) ^ 10)
+                if wet[face] == 0.0 or dist <= 0.0 or dist >= min(reach, width):
                     continue
                 w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
                 if w < IMAGE_MIN_WEIGHT:

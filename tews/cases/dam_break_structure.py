@@ -49,6 +49,16 @@ still, and the figures above were measured at 1.3. At 1.18, equal volumes
 (benchmarks/results/kernel_choice.md): impact peak 39.9, 38.0, 32.1 N at 0.54, 0.46, 0.46 s
 (lab clock) for spacings 0.02, 0.01, 0.0075 m, force RMS over 0-2 s 23.5, 19.3, 18.3 % of the
 measured peak (at 1.3: 45.6, 42.4, 34.6 N; 23.3, 21.6, 20.3 %).
+
+Since session 12 the column holds the water with mirror images, and since session 13 the bed's
+lattice is fitted to the column's faces (tews.setup2d: at spacing 0.01 the bed's cells are
+0.0527-0.06 x 0.05-0.06 m instead of 0.0552 x 0.0555 m, so its volumes differ by -12 to +20 %
+from the column of water's). Before the fit the column's faces stood 0.51 bed spacings off the
+bed's lattice and the bed's still water beside it moved at 0.084 m/s within 0.5 s (the bed on
+its own, no reservoir; 0.0094 m/s fitted), 27 % of its wave speed, before the bore came. Also
+since session 13 the force counts each column's full mass rho V S (S = 1.058 for this kernel;
+tews.simulation2d.column_mass_per_volume), so it is about 6 % above the figures quoted above.
+The validation's figures since: docs/validation.md and README.md.
 """
 from tews.lattice import CASE_H_FACTOR
 
