@@ -46,6 +46,13 @@ def check(scenario, settings: Settings) -> int:
         n = particle_count(scenario)
     except ValueError as exc:  # a layout with no water: bad input, not a server error
         raise LimitError(["water"], str(exc)) from None
+    if scenario.dim == 2:
+        from tews.setup2d import TransectDirectionError, check_transects
+
+        try:
+            check_transects(scenario)
+        except TransectDirectionError as exc:  # drawn from the land to the sea
+            raise LimitError(["outputs", "transects", exc.index], str(exc)) from None
     if n > settings.max_particles:
         raise LimitError(["numerics", "spacing"], f"the scenario lays out {n:,} particles, "
                          f"above the limit of {settings.max_particles:,} (TEWS_MAX_PARTICLES); "

@@ -169,6 +169,56 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
     return out
 
 
+def transect_ends(scenario: Scenario) -> list[dict]:
+    """Per transect of ``outputs.transects``: its name and the initial depth of water at its
+    seaward (first) and landward (second) points (0 where dry)."""
+    out = []
+    for t in scenario.outputs.transects:
+        d = _depths(scenario, np.asarray(t.x, dtype=float), np.asarray(t.y, dtype=float))
+        out.append({"name": t.name, "sea_depth": float(d[0]), "land_depth": float(d[1])})
+    return out
+
+
+class TransectDirectionError(ValueError):
+    """A transect drawn from the land to the sea; ``index`` is its place in
+    outputs.transects."""
+
+    def __init__(self, index: int, message: str):
+        super().__init__(message)
+        self.index = index
+
+
+def check_transects(scenario: Scenario) -> list[str]:
+    """Refuse a transect drawn from the land to the sea; return the warnings for the others
+    whose run-up will not be a shoreline's at t = 0.
+
+    A transect's run-up is that of its most landward wet column (tews.outputs.runup2d), so
+    its first point must be the seaward one. Drawn the other way, dry first point and wet
+    second, it would report the surface at the sea end as the run-up, a plausible-looking
+    number (found by a user's-eye test, session 12): TransectDirectionError, naming it. With both ends
+    under water the shoreline is beyond the landward end, and the run-up is the surface
+    there until the water falls below it; with both dry it is NaN until water comes: each is
+    a warning, not an error (a line across a harbour, or along a road the water may reach).
+    """
+    notes = []
+    for k, e in enumerate(transect_ends(scenario)):
+        sea_wet, land_wet = e["sea_depth"] > DRY_DEPTH, e["land_depth"] > DRY_DEPTH
+        if land_wet and not sea_wet:
+            raise TransectDirectionError(k,
+                f"outputs.transects.{k} ({e['name']}): its first point is dry and its second "
+                f"under water ({e['land_depth']:.4g} m) at t = 0; a transect runs from the sea "
+                "(first point) to the land (second): swap its points")
+        if sea_wet and land_wet:
+            notes.append(f"transect {e['name']}: both ends are under water at t = 0 (landward "
+                         f"end {e['land_depth']:.4g} m deep), so its shoreline is beyond the "
+                         "landward end and its run-up is the surface there until the water "
+                         "falls below it; extend it inland to see the shoreline")
+        elif not sea_wet and not land_wet:
+            notes.append(f"transect {e['name']}: both ends are dry at t = 0; its run-up is "
+                         "NaN until water reaches it")
+    return notes
+
+
 def _outside_structures(scenario: Scenario, x, y, margin: float = 0.0) -> np.ndarray:
     """False for points inside a structure's box grown by ``margin`` on every side.
 

@@ -70,7 +70,7 @@ from tews.outputs.dense import lerp_outputs
 from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
 from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
-from tews.setup2d import (FACE_OFFSET_TOLERANCE, lattice_sum_2d, layout_2d,
+from tews.setup2d import (FACE_OFFSET_TOLERANCE, check_transects, lattice_sum_2d, layout_2d,
                           structure_face_offsets)
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
                              settle_outflow, wet_threshold)
@@ -842,7 +842,7 @@ def warmup_scenario_2d() -> dict:
         "duration": 0.02,
         "outputs": {"gauges": [{"name": "G", "x": 0.2, "y": 0.25}], "gauge_dt": 0.01,
                     "snapshots_at": [0.02],
-                    "transects": [{"name": "T", "x": [0.2, 0.9], "y": [0.25, 0.25]}],
+                    "transects": [{"name": "T", "x": [0.9, 0.2], "y": [0.25, 0.25]}],
                     "maxima": {"x": [0.0, 1.0], "y": [0.0, 0.5], "spacing": 0.1}},
     }
 
@@ -889,6 +889,8 @@ def warn_lattice(scenario: Scenario) -> None:
 
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
          checkpoint_every: float | None = None, checkpoint_dir=None, resume_from=None):
+    for note in check_transects(scenario):  # raises for a transect drawn land to sea
+        warnings.warn(note, RuntimeWarning, stacklevel=3)
     run = build_run_2d(scenario)
     off = [r for r in run.extra["structure_faces"] if r["offset"] > FACE_OFFSET_TOLERANCE]
     if off:

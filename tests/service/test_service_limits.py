@@ -42,6 +42,17 @@ def test_bad_input_gets_422_naming_the_field(guarded):
     dry["water"] = {"level": -1.0, "regions": []}
     r = c.post("/v1/scenarios", json=dry, headers=AUTH)
     assert r.status_code == 422 and "no water" in _detail(r)
+    # a 2D transect drawn from the land to the sea (its run-up would be the sea's surface)
+    backwards = {"name": "backwards", "dim": 2, "domain": {"x": [0.0, 3.0], "y": [0.0, 0.5]},
+                 "bed": {"kind": "slope", "z0": 0.1, "slope_deg": 2.862, "x0": 0.0,
+                         "z_min": -0.1},
+                 "water": {"level": 0.0}, "numerics": {"spacing": 0.1}, "duration": 0.1,
+                 "outputs": {"gauge_dt": 0.05, "transects": [
+                     {"name": "ok", "x": [2.8, 0.5], "y": [0.25, 0.25]},
+                     {"name": "back", "x": [0.5, 2.8], "y": [0.25, 0.25]}]}}
+    r = c.post("/v1/scenarios", json=backwards, headers=AUTH)
+    assert r.status_code == 422 and "outputs.transects.1" in _detail(r)
+    assert "swap its points" in _detail(r)
     r = c.post("/v1/scenarios", content=b"{not json", headers={**AUTH,
                                                                 "content-type": "application/json"})
     assert r.status_code == 422

@@ -19,8 +19,8 @@ SCENARIO = {
     "numerics": {"spacing": 0.05},
     "duration": 0.05,
     "outputs": {"gauge_dt": 0.01,
-                "transects": [{"name": "T1", "x": [0.2, 0.9], "y": [0.25, 0.25]},
-                              {"name": "T2", "x": [0.2, 0.9], "y": [0.1, 0.1]}],
+                "transects": [{"name": "T1", "x": [0.9, 0.2], "y": [0.25, 0.25]},
+                              {"name": "T2", "x": [0.9, 0.2], "y": [0.1, 0.1]}],
                 "maxima": {"x": [0.0, 1.0], "y": [0.0, 0.5], "spacing": 0.05}},
     "structures": [{"name": "block", "kind": "box", "x": [0.8, 0.9], "y": [0.2, 0.3]}],
 }

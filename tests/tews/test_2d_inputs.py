@@ -84,3 +84,56 @@ def test_effects_name_the_2d_outputs():
     eff = load_scenario(doc).effects
     assert eff["runup"] and eff["maxima"]
     assert not load_scenario(BASE).effects["maxima"]
+
+
+BEACH = {
+    "name": "beach", "dim": 2, "domain": {"x": [0.0, 3.0], "y": [0.0, 0.5]},
+    "bed": {"kind": "slope", "z0": 0.1, "slope_deg": 2.862, "x0": 0.0, "z_min": -0.1},
+    "water": {"level": 0.0}, "numerics": {"spacing": 0.1}, "duration": 0.1,
+    "outputs": {"gauge_dt": 0.05},
+}  # the still shoreline at x = 2 m, land toward x = 0
+
+
+def _beach(*transects):
+    doc = copy.deepcopy(BEACH)
+    doc["outputs"]["transects"] = [{"name": f"t{k}", "x": list(x), "y": [0.25, 0.25]}
+                                   for k, x in enumerate(transects)]
+    return load_scenario(doc)
+
+
+def test_a_transect_drawn_from_land_to_sea_is_refused():
+    """Found by a user's-eye test (session 12): a transect drawn land to sea reported the
+    surface at its sea end as the run-up, a plausible-looking number. Its first point dry and
+    its second under water: refused, naming it; the run (tews.simulation.simulate, and so
+    `tews run` and the service's workers) refuses it too."""
+    from tews.setup2d import TransectDirectionError, check_transects
+    from tews.simulation import simulate
+
+    assert check_transects(_beach((2.8, 0.5))) == []  # sea to land
+    bad = _beach((2.8, 0.5), (0.5, 2.8))
+    with pytest.raises(TransectDirectionError, match=r"outputs\.transects\.1 \(t1\).*swap its "
+                                                     r"points") as err:
+        check_transects(bad)
+    assert err.value.index == 1
+    with pytest.raises(TransectDirectionError):
+        simulate(bad)
+
+
+def test_a_transect_under_water_or_on_land_is_warned_about():
+    """Both ends under water: the shoreline is beyond the landward end, and the run-up there
+    is the surface. Both dry: the run-up is NaN until water comes. Each is a warning (a line
+    across a harbour, a road the water may reach), and the run goes ahead."""
+    import warnings
+
+    from tews.setup2d import check_transects
+    from tews.simulation import simulate
+
+    notes = check_transects(_beach((2.9, 2.3), (1.5, 0.5)))
+    assert len(notes) == 2
+    assert "t0: both ends are under water" in notes[0] and "extend it inland" in notes[0]
+    assert "t1: both ends are dry" in notes[1]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ds, _ = simulate(_beach((2.9, 2.3)))
+    assert any("t0: both ends are under water" in str(w.message) for w in caught)
+    assert ds["max_runup"].values[0] > -0.1  # the surface at the landward end, about 0

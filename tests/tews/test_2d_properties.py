@@ -26,6 +26,7 @@ Profiles as in test_stability_properties.py: ``fast`` (fixed seed, a handful of 
 """
 from __future__ import annotations
 
+import copy
 import os
 
 import numpy as np
@@ -106,6 +107,17 @@ def valid_scenarios_2d(draw):
         w = draw(st.floats(0.05, 0.15))
         sc["structures"] = [{"name": "box", "x": [_r((cx - w) * lx), _r((cx + w) * lx)],
                              "y": [_r((cy - w) * ly), _r((cy + w) * ly)]}]
+    # its seaward end first: a transect drawn from the land to the sea is refused
+    # (tews.setup2d.check_transects)
+    from tews.setup2d import TransectDirectionError, check_transects
+
+    try:
+        check_transects(load_scenario(copy.deepcopy(sc)))
+    except TransectDirectionError:
+        t = sc["outputs"]["transects"][0]
+        t["x"], t["y"] = t["x"][::-1], t["y"][::-1]
+    except ValueError:  # an invalid draw: the tests assume it away
+        pass
     return sc
 
 
