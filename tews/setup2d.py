@@ -131,6 +131,8 @@ def _zone_of(scenario: Scenario, x, y) -> np.ndarray:
 
 
 FACE_OFFSET_TOLERANCE = 0.05  # spacings: a face farther than this off the lattice is reported
+# a structure thinner than this many of the cells beside it is reported (structure_face_offsets)
+THIN_CELLS = 2.0
 
 
 def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]:
@@ -148,6 +150,14 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
     still water beside the face starts out of balance (measured on the unfitted lattice:
     0.1 m round a 0.2 x 0.15 m box 0.4-0.6 spacings off, spacing 0.025 m: 0.31 m/s within
     0.5 s). tews.simulation2d warns.
+
+    ``thin``: the box is thinner than THIN_CELLS of the cells beside it, across x or y. Its
+    images hold water on one side only if it is at least two cells thick (with the faces'
+    presence weights, tews.boundaries.structures.add_structure_images: a wall-to-wall box
+    holding 0.1 m of water, dry beyond, quintic, spacing 0.02 m, 2 cells thick: +0.01 % of
+    the hydrostatic force, 0.0021 m/s; 1 cell: -39 %, 0.17 m/s), since a face mirrors only
+    the water within the box's thickness of it. With water on both sides at one level it
+    holds at any thickness. tews.simulation2d warns.
     """
     out = []
     x, y = parts.x, parts.y
@@ -157,7 +167,7 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
         (x0, x1), (y0, y1) = st.x, st.y
         in_y = (y > y0) & (y < y1)
         in_x = (x > x0) & (x < x1)
-        worst, fitted = 0.0, [x0, x1, y0, y1]
+        worst, fitted, cells = 0.0, [x0, x1, y0, y1], [0.0, 0.0]
         for f, (dist, band, coord, sign, sp) in enumerate((
                 (x0 - x, in_y, x, 1.0, sx), (x - x1, in_y, x, -1.0, sx),
                 (y0 - y, in_x, y, 1.0, sy), (y - y1, in_x, y, -1.0, sy))):
@@ -165,7 +175,13 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
             if row.any():
                 worst = max(worst, float(np.max(np.abs(dist[row] / sp[row] - 0.5))))
                 fitted[f] = float(np.median(coord[row] + sign * 0.5 * sp[row]))
-        out.append({"name": st.name, "offset": worst, "x": fitted[:2], "y": fitted[2:]})
+                cells[f // 2] = max(cells[f // 2], float(np.max(sp[row])))
+        # (two cells are enough: the tolerance keeps a box of exactly two, as the dam break's
+        # column in its bed's cells, from round-off)
+        thin = ((x1 - x0 < (THIN_CELLS - 0.05) * cells[0])
+                or (y1 - y0 < (THIN_CELLS - 0.05) * cells[1]))
+        out.append({"name": st.name, "offset": worst, "x": fitted[:2], "y": fitted[2:],
+                    "thin": bool(thin)})
     return out
 
 

@@ -904,6 +904,14 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                       "(0.31 m/s in 0.1 m of water at 0.6 spacings, docs/scenario.md); move "
                       f"the face onto the lattice's cell edges or onto the other line ({fits}; "
                       "the result records structure_face_offset)", RuntimeWarning, stacklevel=3)
+    thin = [r["name"] for r in run.extra["structure_faces"] if r.get("thin")]
+    if thin:
+        warnings.warn(f"structures: {', '.join(thin)} thinner than two of the cells beside "
+                      "them: a face mirrors only the water within the box's thickness of it, so "
+                      "water on one side only is not held (0.1 m against a wall one cell thick, "
+                      "dry beyond: -39 % of the hydrostatic force, 0.17 m/s; two cells: "
+                      "+0.01 %); make it two cells thick, or use a finer spacing",
+                      RuntimeWarning, stacklevel=3)
     settled = {"settle_steps": 0, "settle_time_s": 0.0}
     if resume_from is None:  # on resume the checkpoint has the accelerations, force, stats
         accelerations(run)

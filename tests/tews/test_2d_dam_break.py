@@ -47,8 +47,10 @@ def test_velocity_series_starts_at_the_bore_not_at_the_gate():
     assert tv[0] < ritter_arrival
 
 
-@pytest.mark.parametrize("kernel, h_factor", [("johnson", 1.3), ("quintic", 1.25)])
-def test_structure_force_is_the_hydrostatic_force_at_rest(kernel, h_factor):
+@pytest.mark.parametrize("kernel, h_factor, thickness", [("johnson", 1.3, 0.3),
+                                                        ("quintic", 1.25, 0.3),
+                                                        ("quintic", 1.25, 0.04)])
+def test_structure_force_is_the_hydrostatic_force_at_rest(kernel, h_factor, thickness):
     """A box from wall to wall, 0.3 m thick, holding 0.1 m of water (dry beyond it), spacing
     0.02 m: the
     water stays at rest and its push on the box, averaged over 1-2 s, is 0.5 rho g d^2 W =
@@ -57,10 +59,11 @@ def test_structure_force_is_the_hydrostatic_force_at_rest(kernel, h_factor):
     at 0.01 m: 1 / S, S = 1.050 its lattice sum). The box's images are completed beyond the
     walls it touches (tews.boundaries.structures.add_structure_images; without them the
     quintic read -7.7 %, -3.5 % at 0.01 m, and the water beside the corners reached
-    0.24 m/s). A box thinner than two reaches of the images (here 0.1 m, 5 spacings; the
-    quintic's reach is 4.5) still gives its dry far face a share of the images deep inside
-    (the softmin weights): the force reads the same, the water moves at 0.0026 m/s (1.6e-7
-    at spacing 0.01 m)."""
+    0.24 m/s). A wall 2 spacings thick (0.04 m) holds the water as well since the faces'
+    shares of the images are weighted by their water's presence (add_structure_images):
+    measured +0.01 % and 0.0021 m/s (before it -41 % and 0.16 m/s, and 0.0026 m/s at 5
+    spacings: the dry far face took the share of the images past the middle). One spacing
+    thick is not enough (-39 %, 0.17 m/s; the run warns)."""
     from tews.simulation2d import simulate_2d
 
     d0, width = 0.1, 0.2
@@ -68,7 +71,8 @@ def test_structure_force_is_the_hydrostatic_force_at_rest(kernel, h_factor):
           "bed": {"kind": "flat", "z": 0.0},
           "water": {"level": 0.0, "regions": [{"x": [0.0, 0.5], "y": [0.0, width], "level": d0}]},
           "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
-          "structures": [{"name": "dam", "kind": "box", "x": [0.5, 0.8], "y": [0.0, width]}],
+          "structures": [{"name": "dam", "kind": "box", "x": [0.5, 0.5 + thickness],
+                          "y": [0.0, width]}],
           "physics": {"gravity": 9.81, "manning": 0.0, "viscosity": {"alpha": 0.5, "epsilon": 0.01}},
           "numerics": {"spacing": 0.02, "kernel": kernel, "h_factor": h_factor, "dt": None,
                        "cfl": 0.25},
@@ -82,10 +86,35 @@ def test_structure_force_is_the_hydrostatic_force_at_rest(kernel, h_factor):
     # the quintic at 1.25 is inside its stable window of the square lattice (tews.lattice):
     # 2e-10 m/s; Johnson at 1.3 is not, and round-off grows in the whole basin (0.0015 m/s
     # by 2 s, the interior's columns alike); before the corners' images 0.17-0.24 m/s
-    assert ds.attrs["max_speed_m_s"] < (1e-6 if kernel == "quintic" else 5e-3)
+    assert ds.attrs["max_speed_m_s"] < (1e-6 if kernel == "quintic" and thickness > 0.1
+                                        else 5e-3)
     # the result's mass is the water laid: 0.1 m x 0.5 m x 0.2 m
     assert ds.attrs["mass_initial_kg"] == pytest.approx(1000.0 * d0 * 0.5 * width, rel=1e-9)
     assert np.all(run.state[0, :run.n] < 0.5)
+
+
+def test_a_structure_thinner_than_two_cells_is_reported():
+    """A wall one cell thick holds water on one side only badly (a face mirrors only the water
+    within the box's thickness of it: -39 % of the hydrostatic force, 0.17 m/s; the test
+    above): the run warns, naming it. Two cells thick it does not."""
+    from tews.simulation2d import simulate_2d
+
+    def wall(thickness):
+        return {"name": "thin", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 0.2]},
+                "bed": {"kind": "flat", "z": 0.0},
+                "water": {"level": 0.0,
+                          "regions": [{"x": [0.0, 0.5], "y": [0.0, 0.2], "level": 0.1}]},
+                "structures": [{"name": "seawall", "kind": "box",
+                                "x": [0.5, 0.5 + thickness], "y": [0.0, 0.2]}],
+                "numerics": {"spacing": 0.02, "settle": False}, "duration": 0.02,
+                "outputs": {"gauge_dt": 0.01}}
+
+    with pytest.warns(RuntimeWarning, match=r"structures: seawall thinner than two of the cells"):
+        simulate_2d(wall(0.02))
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message="structures:", category=RuntimeWarning)
+        simulate_2d(wall(0.04))
+        simulate_2d(get_case("dam-break-structure", duration=0.02))  # 0.12 m, two bed cells
 
 
 def test_resolved_bore_peaks_at_the_measured_time():

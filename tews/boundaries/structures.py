@@ -97,6 +97,7 @@ import numba as nb
 import numpy as np
 
 from tews.boundaries.walls import _put_image
+from tews.core.kernels import kernel_w
 
 BETA = 1.0
 Q_MIN = 0.01
@@ -238,6 +239,9 @@ IMAGE_MARGIN = 1.2  # as the walls' (tews.boundaries.walls.MARGIN): h grows in t
 IMAGE_MIN_WEIGHT = 1e-6  # lighter images are not made (add_structure_images)
 # a box's blending length for its images' weights (add_structure_images), in spacings
 IMAGE_BLEND_SPACINGS = 0.5
+# a face's presence (add_structure_images): full from a Shepard sum of 1/2 (the water's edge)
+PRESENCE_HALF = 0.5
+PRESENCE_SKIP = 1e-9  # a face's softmin term below this (relative) needs no presence
 
 
 @nb.njit(cache=True, inline="always")
@@ -266,8 +270,65 @@ def _face_weight(px, py, x0, x1, y0, y1, face, eps, wet):
     return mine / (e0 + e1 + e2 + e3)
 
 
+@nb.njit(cache=True, inline="always")
+def _source_image(face, xj, yj, x0, x1, y0, y1, wet, from_wall):
+    """(beside, distance to the face, mirror x, mirror y) of a source point for ``face``: a
+    real column beside the face (its projection within the face), or (``from_wall``) a wall's
+    image beyond a side of the domain the box stands against, beside the face's extension."""
+    if face < 2:
+        if from_wall:
+            ok = (yj <= y0 and wet[2] == 0.0) or (yj >= y1 and wet[3] == 0.0)
+        else:
+            ok = yj > y0 and yj < y1
+        dist = x0 - xj if face == 0 else xj - x1
+        return ok, dist, 2.0 * (x0 if face == 0 else x1) - xj, yj
+    if from_wall:
+        ok = (xj <= x0 and wet[0] == 0.0) or (xj >= x1 and wet[1] == 0.0)
+    else:
+        ok = xj > x0 and xj < x1
+    dist = y0 - yj if face == 2 else yj - y1
+    return ok, dist, xj, 2.0 * (y0 if face == 2 else y1) - yj
+
+
+@nb.njit(cache=True, inline="always")
+def _mirror_point(face, px, py, x0, x1, y0, y1):
+    if face == 0:
+        return 2.0 * x0 - px, py
+    if face == 1:
+        return 2.0 * x1 - px, py
+    if face == 2:
+        return px, 2.0 * y0 - py
+    return px, 2.0 * y1 - py
+
+
 @nb.njit(cache=True)
-def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcode, tw):
+def _presence(kind, face, px, py, x0, x1, y0, y1, src, count, sx, sy, area, hs, reach):
+    """P_g at image point p: min(1, s_g(q) / PRESENCE_HALF), the Shepard sum of face g's
+    sources at q, p's mirror across g (add_structure_images); the sources are in order along
+    the face, and only those within ``reach`` of q along it are summed."""
+    qx, qy = _mirror_point(face, px, py, x0, x1, y0, y1)
+    q_along = qy if face < 2 else qx
+    lo, hi = 0, count  # the first source at or beyond q_along - reach
+    while lo < hi:
+        mid = (lo + hi) // 2
+        j = src[face, mid]
+        if (sy[j] if face < 2 else sx[j]) < q_along - reach:
+            lo = mid + 1
+        else:
+            hi = mid
+    total = 0.0
+    for m in range(lo, count):
+        j = src[face, m]
+        if (sy[j] if face < 2 else sx[j]) > q_along + reach:
+            break
+        r = math.hypot(sx[j] - qx, sy[j] - qy)
+        total += area[j] * kernel_w(kind, 2, r, hs[j])
+    return min(1.0, total / PRESENCE_HALF)
+
+
+@nb.njit(cache=True)
+def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, tx, ty, tsrc,
+                         tcode, tw):
     """Append each box's mirror images of the water near it to tx, ty, tsrc, tcode (and their
     volume weights to tw) from slot k; returns the new total (possibly beyond the arrays'
     capacity: the caller grows and retries).
@@ -295,11 +356,25 @@ def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcod
     codes compose the two reflections (the axis and velocity bits toggle). Measured: still
     water against a wall-to-wall box stays at rest (2e-10 m/s; 0.24 m/s without them) and
     the box's force is the hydrostatic one to 0.01 % (-7.7 % without them, quintic, spacing
-    0.02 m). A box thinner than two reaches, water on one side only, gives its dry far face a
-    share of the images deep inside (0.0026 m/s at 0.1 m and spacing 0.02 m).
+    0.02 m).
+
+    A face with no water beside it has no family, and must not take a share: each face's term
+    in the softmin is weighted by its water's presence at the image's mirror across it,
+    P_g(p) = min(1, s_g(q_g) / PRESENCE_HALF), s_g(q) = sum_j (V_j / d_j) W(|x_j - q|, h_j)
+    over the water beside g (the Shepard sum: about 1 inside water, 1/2 at its edge, 0 away
+    from it), q_g the mirror of p across g. So w_f = e_f P_f / sum_g e_g P_g, e_g =
+    exp(-d_g / eps): unchanged where every face is wet (still water round a box: the
+    families coincide on the fitted lattice, any partition holds it at rest), and a thin box
+    with water on one side only keeps its images whole (measured before this, 0.1 m of water
+    against a wall-to-wall box 1 / 2 / 5 spacings thick, quintic, spacing 0.02 m: the force
+    -46 / -41 / 0.0 % of the hydrostatic one, the water 0.24 / 0.16 / 0.0026 m/s). The
+    presence moves smoothly as water comes (a kernel sum of the columns' last depths and
+    smoothing lengths); P is taken as 1 where the face's term is negligible anyway
+    (e_g < PRESENCE_SKIP e_f), so boxes thick against eps cost nothing more.
     """
+
     cap = tx.shape[0]
-    n_walls = k  # the walls' images end here (tews.boundaries.walls.build_images)
+    n_walls = min(k, cap)  # the walls' images end here (tews.boundaries.walls.build_images)
     for s in range(boxes.shape[0]):
         x0, x1, y0, y1, eps = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3], boxes[s, 4]
         h_near = 0.0
@@ -313,80 +388,101 @@ def add_structure_images(boxes, x, y, h, n, kappa, bounds, k, tx, ty, tsrc, tcod
                         1.0 if x1 < bounds[1] - tol else 0.0,
                         1.0 if y0 > bounds[2] + tol else 0.0,
                         1.0 if y1 < bounds[3] - tol else 0.0])
-        c_x = tag | 1 | (1 << 2)  # mirrored in x, u negated
-        c_y = tag | 2 | (1 << 3)  # mirrored in y, v negated
-        for i in range(n):
-            xi = x[i]
-            yi = y[i]
-            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
-            for face in range(4):
-                if face < 2:  # an x face: beside it, mirrored in x
-                    if not (yi > y0 and yi < y1):
+        # the sources beside each face (reals, then the walls' images beyond a side the box
+        # stands against): counted, then listed
+        counts = np.zeros(4, dtype=np.int64)
+        src = np.empty((4, 1), dtype=np.int64)
+        for sweep in range(2):
+            if sweep == 1:
+                src = np.empty((4, max(counts.max(), 1)), dtype=np.int64)
+                counts[:] = 0
+            for j in range(n_walls):
+                i = j if j < n else tsrc[j]
+                xj = x[j] if j < n else tx[j]
+                yj = y[j] if j < n else ty[j]
+                reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
+                if xj <= x0 - reach or xj >= x1 + reach or yj <= y0 - reach or yj >= y1 + reach:
+                    continue  # beside no face (most particles, with a box in a wide basin)
+                for face in range(4):
+                    if wet[face] == 0.0:
                         continue
-                    dist = x0 - xi if face == 0 else xi - x1
-                    width = x1 - x0
-                    gx = 2.0 * (x0 if face == 0 else x1) - xi
-                    gy = yi
-                    code = c_x
-                else:
-                    if not (xi > x0 and xi < x1):
-                        continue
-                    dist = y0 - yi if face == 2 else yi - y1
-                    width = y1 - y0
-                    gx = xi
-                    gy = 2.0 * (y0 if face == 2 else y1) - yi
-                    code = c_y
-                if dist <= 0.0 or dist >= min(reach, width):
-                    continue
+                    ok, dist, _, _ = _source_image(face, xj, yj, x0, x1, y0, y1, wet, j >= n)
+                    width = x1 - x0 if face < 2 else y1 - y0
+                    if ok and dist > 0.0 and dist < min(reach, width):
+                        if sweep == 1:
+                            src[face, counts[face]] = j
+                        counts[face] += 1
+        # the sources' positions, plan areas V / d and smoothing lengths, for the presence
+        sx = np.empty(n_walls)
+        sy = np.empty(n_walls)
+        area = np.zeros(n_walls)
+        hs = np.ones(n_walls)
+        for face in range(4):
+            for m in range(counts[face]):
+                j = src[face, m]
+                i = j if j < n else tsrc[j]
+                sx[j] = x[j] if j < n else tx[j]
+                sy[j] = y[j] if j < n else ty[j]
+                area[j] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
+                hs[j] = h[i]
+        # each face's sources in order along it, and their largest reach: a presence sums
+        # only those within reach of its point (a long breakwater has thousands)
+        along = np.empty(src.shape[1])
+        reach_of = np.zeros(4)
+        for face in range(4):
+            c = counts[face]
+            for m in range(c):
+                j = src[face, m]
+                along[m] = sy[j] if face < 2 else sx[j]
+                reach_of[face] = max(reach_of[face], kappa * hs[j])
+            order = np.argsort(along[:c])
+            src[face, :c] = src[face, :c][order]
+        for face in range(4):
+            for m in range(counts[face]):
+                j = src[face, m]
+                i = j if j < n else tsrc[j]
+                _, _, gx, gy = _source_image(face, sx[j], sy[j], x0, x1, y0, y1, wet, j >= n)
                 w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
+                if w < 1.0 - PRESENCE_SKIP:  # another face's family competes here
+                    w = _weight_with_presence(kind, gx, gy, x0, x1, y0, y1, face, eps, wet,
+                                              src, counts, sx, sy, area, hs, reach_of)
                 if w < IMAGE_MIN_WEIGHT:
                     continue
-                if k < cap:
-                    tw[k] = w
-                    k = _put_image(i, gx, gy, code, k, tx, ty, tsrc, tcode)
-                else:
-                    k += 1
-        # A box against a side of the domain: beyond that side the walls' images continue the
-        # water, and the box (mirrored there too) continues with them, so the images of the
-        # face beside a side are completed by the mirrors of the walls' images beyond it
-        # (the double mirrors at the corner where face and side meet). Without them the
-        # face's family of images ended at the side and pushed the water beside the corner
-        # into it: 0.1 m of still water against a wall-to-wall box (quintic, spacing 0.02 m)
-        # reached 0.24 m/s there, and the box's hydrostatic force read -7.7 %.
-        for j in range(n, min(n_walls, cap)):
-            xj = tx[j]
-            yj = ty[j]
-            i = tsrc[j]
-            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
-            for face in range(4):
-                if face < 2:
-                    if not ((yj <= y0 and wet[2] == 0.0) or (yj >= y1 and wet[3] == 0.0)):
-                        continue
-                    dist = x0 - xj if face == 0 else xj - x1
-                    width = x1 - x0
-                    gx = 2.0 * (x0 if face == 0 else x1) - xj
-                    gy = yj
-                    # mirrors compose: the axis and velocity bits toggle
-                    code = tag | ((tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)) ^ 5)
-                else:
-                    if not ((xj <= x0 and wet[0] == 0.0) or (xj >= x1 and wet[1] == 0.0)):
-                        continue
-                    dist = y0 - yj if face == 2 else yj - y1
-                    width = y1 - y0
-                    gx = xj
-                    gy = 2.0 * (y0 if face == 2 else y1) - yj
-                    code = tag | ((tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)) ^ 10)
-                if wet[face] == 0.0 or dist <= 0.0 or dist >= min(reach, width):
-                    continue
-                w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
-                if w < IMAGE_MIN_WEIGHT:
-                    continue
+                # the box's mirror composed with the source's own (a wall's image): the axis
+                # and velocity bits toggle
+                own = 0 if j < n else tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)
+                code = tag | (own ^ (5 if face < 2 else 10))
                 if k < cap:
                     tw[k] = w
                     k = _put_image(i, gx, gy, code, k, tx, ty, tsrc, tcode)
                 else:
                     k += 1
     return k
+
+
+@nb.njit(cache=True)
+def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, src, counts, sx, sy,
+                          area, hs, reach_of):
+    """w_f = e_f P_f / sum_g e_g P_g at p (add_structure_images), P_g = 1 where e_g is
+    negligible against the largest term."""
+    dist = np.array([px - x0, x1 - px, py - y0, y1 - py])
+    dmin = math.inf
+    for g in range(4):
+        if wet[g] > 0.0:
+            dmin = min(dmin, dist[g])
+    mine = 0.0
+    total = 0.0
+    for g in range(4):
+        if wet[g] == 0.0:
+            continue
+        e = math.exp(-(dist[g] - dmin) / eps)
+        if e > PRESENCE_SKIP:
+            e *= _presence(kind, g, px, py, x0, x1, y0, y1, src, counts[g], sx, sy, area, hs,
+                           reach_of[g])
+        total += e
+        if g == face:
+            mine = e
+    return mine / total if total > 0.0 else 0.0
 
 
 @nb.njit(cache=True)

@@ -213,9 +213,9 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats, boxes):
                          ext_f[TY], ext_i[TSRC], ext_i[TCODE])
     ext_f[TW, :min(total, ext_f.shape[1])] = 1.0
     if flags[F_STRUCT] == 1:
-        total = add_structure_images(boxes, state[X], state[Y], state[H], n, kappa, bounds,
-                                     total, ext_f[TX], ext_f[TY], ext_i[TSRC], ext_i[TCODE],
-                                     ext_f[TW])
+        total = add_structure_images(boxes, state[X], state[Y], state[H], state[VOL],
+                                     state[DEPTH], n, kind, kappa, bounds, total, ext_f[TX],
+                                     ext_f[TY], ext_i[TSRC], ext_i[TCODE], ext_f[TW])
     meta = np.zeros(4)
     no_cells = np.zeros(1, dtype=np.int64)
     if total > ext_f.shape[1]:
