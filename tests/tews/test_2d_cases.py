@@ -106,13 +106,13 @@ def test_dam_break_structure_peak_force(dam_break):
     assert abs(m["peak_force"] - m["data_peak_force"]) <= 0.20 * m["data_peak_force"], m
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.064 s (peak at 0.46 s on the lab clock, data "
-                   "0.396 s, on a top of 29-33 N over 0.45-0.53 s since the lattice is fitted to the column; 0.054 s "
-                   "before it, 0.074 s before dense output), bound 0.05 s: the equal-volume bed "
+@pytest.mark.xfail(strict=True, reason="measured 0.054 s (peak at 0.45 s on the lab clock, data "
+                   "0.396 s; the same before session 13's fitted lattice, full column mass and presence-weighted images, "
+                   "0.074 s before dense output), bound 0.05 s: the equal-volume bed "
                    "smears the bore (deep-water particles run ahead through its 5.5x coarser lattice) and delays the impact "
                    "peak; with the bed resolved the peak is at 0.40-0.42 s "
                    "(test_2d_dam_break.py::test_resolved_bore_peaks_at_the_measured_time), and at "
-                   "0.005 m it is 0.43 s (0.44 s before the fitted lattice and the columns' full mass), within the bound "
+                   "0.005 m it is 0.43 s (0.44 s before session 13), within the bound "
                    "(test_2d_dam_break.py::test_equal_volumes_at_half_the_spacing, nightly)")
 def test_dam_break_structure_peak_time(dam_break):
     m, ds = dam_break

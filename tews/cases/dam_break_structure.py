@@ -57,7 +57,8 @@ from the column of water's). Before the fit the column's faces stood 0.51 bed sp
 bed's lattice and the bed's still water beside it moved at 0.084 m/s within 0.5 s (the bed on
 its own, no reservoir; 0.0094 m/s fitted), 27 % of its wave speed, before the bore came. Also
 since session 13 the force counts each column's full mass rho V S (S = 1.058 for this kernel;
-tews.simulation2d.column_mass_per_volume), so it is about 6 % above the figures quoted above.
+tews.simulation2d.column_mass_per_volume), so it is about 6 % above the figures quoted above,
+and a dry face of the column takes no share of its images.
 The validation's figures since: docs/validation.md and README.md.
 """
 from tews.lattice import CASE_H_FACTOR
