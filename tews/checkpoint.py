@@ -54,7 +54,9 @@ import numpy as np
 FORMAT = "tews-checkpoint-1d"
 FORMAT_2D = "tews-checkpoint-2d"
 VERSION = 2  # 2: the run-up extremes over every step
-VERSIONS = {FORMAT: VERSION, FORMAT_2D: 3}  # 2D 2: a 10th statistic (structure reflections); 3: the run-up extremes
+# 2D 2: a 10th statistic (structure reflections); 3: the run-up extremes; 4: an 11th statistic
+# (structure images)
+VERSIONS = {FORMAT: VERSION, FORMAT_2D: 4}
 
 
 class CheckpointError(ValueError):

@@ -8,7 +8,7 @@
 
 Cost model (``quick_estimate``). The loop's wall time is
 
-    wall = steps x (A + gamma n_bp + n (B + B_it (its - 1) [+ B_corr] + beta m_bed)) x (wall / CPU)
+    wall = steps x (A + gamma n_img + n (B + B_it (its - 1) [+ B_corr] + beta m_bed)) x (wall / CPU)
 
 - ``A`` (CPU s per step) and ``B`` (CPU s per particle-step at one Newton iteration per depth
   solve) are this machine's, measured by ``calibrate()``: for each dimension and kernel a
@@ -26,7 +26,14 @@ Cost model (``quick_estimate``). The loop's wall time is
 - ``beta m_bed`` (1D): the kernel-smoothed bed (tews.core.bed.smoothed_bed) costs per bed
   segment under a particle's support; ``m_bed`` from the initial layout, ``beta`` from a probe
   over an 801-node bed (Thacker's 801-node bowl: 31 segments per support, 4x a flat bed).
-- ``gamma n_bp`` (2D): structures' boundary particles, ``gamma`` from a probe with a box.
+- ``gamma n_img`` (2D): the structures' mirror images (tews.boundaries.structures): each costs
+  its presence weights and its pairs, ``gamma`` per image-step from a probe with a box in the
+  water; ``n_img`` the mean images per evaluation, counted by the twin below (the run's
+  statistics, S_STRUCT_IMAGES) and scaled to the scenario's spacing (images line a face a
+  fixed number of cells deep: n_img / n grows as the spacing, x 1 / f), else the images of
+  the initial layout. A box the water has not reached costs next to nothing: the dam break
+  on the column at 0.02 m has 4 images at t = 0 and the probe's wet box 96 (quintic); with
+  one cost per boundary particle (before) the dam break's was predicted 10x too high.
 - ``wall / CPU``: with one solver thread (a service worker), the load factor (``load_factor``:
   wall over CPU time of a short single-threaded loop; 1 on an idle core, k on a core shared k
   ways) measured recently, ``cal["load_now"]``, else the one measured with the calibration.
@@ -193,14 +200,16 @@ def predict_presets(scenario: Scenario, calibration: dict | None = None,
         st = p0["basis"]["steps"]
         its = st.get("newton_iterations")
         its = None if its is None else 1.0 + (its - 1.0) * g  # coarser: more iterations
-        wall, _ = _wall(cal, sc, feats, steps, st.get("awake_fraction", 1.0), its)
+        img = st.get("structure_images")
+        img = None if img is None else img / g  # images line the faces: as 1 / spacing
+        wall, _ = _wall(cal, sc, feats, steps, st.get("awake_fraction", 1.0), its, img)
         out[preset] = (sc, wall, "")
     return out
 
 
 # ------------------------------------------------------------------------------ calibration
 
-CALIBRATION_VERSION = 2
+CALIBRATION_VERSION = 3  # 3: the structure cost per image (was per boundary particle)
 PROBE_KERNELS = ("quintic", "cubic", "wendland", "johnson")
 PROBE_H_FACTOR = 1.3   # the default h_factor: the probes' neighbourhoods
 PROBE_H_ALTS = (1.0, 2.0)  # the h_factors of the probes that measure the neighbour costs
@@ -267,14 +276,16 @@ def _build(sc: Scenario):
 
 def _loop_seconds(sc: Scenario, cpu: list | None = None) -> tuple[int, int, float]:
     """(particles, steps, wall seconds of the loop) of one run of a scenario, no outputs;
-    appends (wall, process CPU seconds, Newton iterations per depth solve) to ``cpu``."""
+    appends (wall, process CPU seconds, Newton iterations per depth solve, structure images
+    per particle and evaluation) to ``cpu``."""
     run, advance = _build(sc)
     c0 = time.process_time()
     t0 = time.perf_counter()
     advance(run, sc.duration)
     wall = time.perf_counter() - t0
     if cpu is not None:
-        cpu.append((wall, time.process_time() - c0, newton_iterations(run)))
+        cpu.append((wall, time.process_time() - c0, newton_iterations(run),
+                    structure_images(run)))
     return int(run.n0), int(run.steps), wall
 
 
@@ -283,6 +294,16 @@ def newton_iterations(run) -> float:
     from tews.core import integrator as ig1
 
     return float(run.stats[ig1.S_NEWTON_IT]) / max(float(run.stats[ig1.S_DEPTH_SOLVES]), 1.0)
+
+
+def structure_images(run) -> float:
+    """A 2D run's structure images per particle and evaluation so far (its statistics:
+    S_STRUCT_IMAGES over S_DEPTH_SOLVES, both summed over evaluations); 0 in 1D."""
+    if getattr(run.scenario, "dim", 1) != 2:
+        return 0.0
+    from tews.core import integrator2d as ig2
+
+    return float(run.stats[ig2.S_STRUCT_IMAGES]) / max(float(run.stats[ig2.S_DEPTH_SOLVES]), 1.0)
 
 
 def load_factor(seconds: float = 0.02) -> float:
@@ -339,8 +360,8 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS,
       loose tolerance;
     - 1D, the cost of one more bed segment under a support per particle-step
       (``bed_segment_s``): an 801-node bed against the flat one, same particles;
-    - 2D, the cost of a structure's boundary particle per step (``boundary_particle_s``): a
-      box in the basin against none;
+    - 2D, the cost of a structure's image per step (``structure_image_s``): a box in the
+      basin's water against none, per mean image of the probe's run;
     - the wall / CPU ratio of each dimension's probes, and ``load_factor``, that of the 1D
       (single-threaded) ones.
 
@@ -388,7 +409,7 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS,
             raise CalibrationAborted()
         _build(probes[(k0, "small")])  # load the kernels before timing
         per_step = {key: [] for key in probes}
-        particles, its = {}, {}
+        particles, its, images = {}, {}, {}
         dim_pairs: list = []
         for _ in range(repeats):
             for key, sc in probes.items():
@@ -396,6 +417,7 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS,
                     raise CalibrationAborted()
                 n, steps, _ = _loop_seconds(sc, dim_pairs)
                 particles[key], its[key] = n, dim_pairs[-1][2]
+                images[key] = dim_pairs[-1][3] * n
                 per_step[key].append(dim_pairs[-1][1] / max(steps, 1))  # CPU s per step
         if dim == 1:
             cpu_pairs.extend(dim_pairs)
@@ -451,13 +473,12 @@ def calibrate(dims=(1, 2), kernels=PROBE_KERNELS, repeats: int = PROBE_REPEATS,
                                   "segments_per_particle": seg,
                                   "per_step_s": statistics.median(per_step[(k0, "bed")])}
         else:
-            sp = probes[(k0, "structure")]
-            nbp = features(sp)["n_boundary_particles"]
             ms = particles[(k0, "structure")]
-            gamma = statistics.median((cs - cl * ms / m) / max(nbp, 1) for cs, cl in
+            n_img = images[(k0, "structure")]
+            gamma = statistics.median((cs - cl * ms / m) / max(n_img, 1.0) for cs, cl in
                                       zip(per_step[(k0, "structure")], per_step[(k0, "large")]))
-            entry["boundary_particle_s"] = max(gamma, 0.0)
-            entry["structure_probe"] = {"particles": ms, "boundary_particles": nbp,
+            entry["structure_image_s"] = max(gamma, 0.0)
+            entry["structure_probe"] = {"particles": ms, "images": round(n_img, 2),
                                         "per_step_s": statistics.median(
                                             per_step[(k0, "structure")])}
         entry["supports"] = {k: SUPPORT[k] for k in kernels}
@@ -495,7 +516,7 @@ def merge_calibrations(cals: list[dict]) -> dict | None:
                                    "h_factor": ks[0].get("h_factor", PROBE_H_FACTOR)}
         for key in ("B_per_neighbour_up", "B_per_neighbour_down"):
             entry[key] = statistics.median(e.get(key, 0.0) for e in es)
-        for key in ("bed_segment_s", "boundary_particle_s", "wall_over_cpu",
+        for key in ("bed_segment_s", "structure_image_s", "wall_over_cpu",
                     "B_per_newton_iteration", "correction_s"):
             vals = [e[key] for e in es if key in e]
             if vals:
@@ -608,7 +629,7 @@ def unit_costs(cal: dict, dim: int, kernel: str, h_factor: float) -> dict:
         note += f", B {'+' if d_nb > 0 else '-'} {abs(d_nb):.3g} neighbours x {slope * 1e9:.3g} ns"
     return {"A": float(k["A"]), "B": b,
             "bed_segment_s": float(entry.get("bed_segment_s", 0.0)) if dim == 1 else 0.0,
-            "boundary_particle_s": float(entry.get("boundary_particle_s", 0.0)),
+            "structure_image_s": float(entry.get("structure_image_s", 0.0)),
             "newton_s": float(entry.get("B_per_newton_iteration", 0.0)),
             "correction_s": float(entry.get("correction_s", 0.0)),
             "wall_over_cpu": float(entry.get("wall_over_cpu", 1.0)), "note": note}
@@ -634,9 +655,45 @@ def bed_segments(sc: Scenario, parts=None) -> float:
     return float(np.mean(np.maximum(hi - lo - 1, 0))) if parts.x.size else 0.0
 
 
+def initial_structure_images(sc: Scenario, parts, h) -> int:
+    """2D: the structures' mirror images of the initial layout (the solver's own image
+    builders, tews.boundaries.walls.build_images then structures.add_structure_images)."""
+    if not sc.structures:
+        return 0
+    import numpy as np
+
+    from tews.boundaries.structures import add_structure_images, pack_structures
+    from tews.boundaries.walls import build_images
+    from tews.core.kernels import KERNEL_IDS
+
+    n = int(parts.x.size)
+    kind = KERNEL_IDS[sc.numerics.kernel]
+    kappa = 3.0 if kind == 0 else 2.0  # tews.core.integrator2d.sort_and_solve
+    w = sc.walls
+    is_wall = np.array([w.x_min == "wall", w.x_max == "wall", (w.y_min or "wall") == "wall",
+                        (w.y_max or "wall") == "wall"], dtype=np.int64)
+    bounds = np.array([*sc.domain.x, *sc.domain.y], dtype=np.float64)
+    boxes = pack_structures(sc, float(np.min(parts.spacing)))[0]
+    x, y = np.ascontiguousarray(parts.x, float), np.ascontiguousarray(parts.y, float)
+    h = np.ascontiguousarray(h, float)
+    cap = 2 * n + 64
+    while True:
+        tx, ty, tw = np.zeros(cap), np.zeros(cap), np.zeros(cap)
+        tsrc, tcode = np.zeros(cap, np.int64), np.zeros(cap, np.int64)
+        walls = build_images(x, y, h, n, bounds, is_wall, kappa, tx, ty, tsrc, tcode)
+        total = walls
+        if walls <= cap:
+            total = add_structure_images(boxes, x, y, h, np.ascontiguousarray(parts.volume, float),
+                                         np.ascontiguousarray(parts.depth0, float), n, kind, kappa,
+                                         bounds, walls, tx, ty, tsrc, tcode, tw)
+        if total <= cap:
+            return int(total - walls)
+        cap = 2 * total
+
+
 def features(sc: Scenario) -> dict:
     """What the cost model reads from a scenario's initial layout (no run): particles,
-    effective particles (2D: + structure boundary particles), extra bed segments (1D) and the
+    effective particles, extra bed segments (1D), the structures' images (2D) and the
     initial CFL step count (or the fixed step count)."""
     import numpy as np
 
@@ -655,13 +712,9 @@ def features(sc: Scenario) -> dict:
 
         parts = layout_2d(sc)
         n = int(parts.x.size)
-        nbp = 0
-        if sc.structures:
-            from tews.boundaries.structures import pack_structures
-
-            nbp = int(pack_structures(sc, float(np.min(parts.spacing)))[1].shape[0])
-        out.update(n_particles=n, n_eff=n, n_boundary_particles=nbp, bed_segments=0.0)
         h = np.minimum(parts.h_const / np.sqrt(parts.depth0), parts.h_max)
+        out.update(n_particles=n, n_eff=n, bed_segments=0.0,
+                   n_structure_images=initial_structure_images(sc, parts, h))
         speed = np.sqrt(sc.physics.gravity * parts.depth0) + np.hypot(parts.u, parts.v)
         dt0 = float(np.min(h / np.maximum(speed, 1e-12)))
     u_slide = max((s.ut or 0.0 for s in sc.landslides), default=0.0)
@@ -709,9 +762,10 @@ def wall_over_cpu(cal: dict, dim: int) -> tuple[float, str]:
 
 
 def _wall(cal: dict, sc: Scenario, feats: dict, steps: float, awake: float = 1.0,
-          newton: float | None = None):
+          newton: float | None = None, images: float | None = None):
     """(predicted wall time, unit costs used) for ``steps`` steps; ``newton``: Newton
-    iterations per depth solve (default: the probes' default-tolerance figure)."""
+    iterations per depth solve (default: the probes' default-tolerance figure); ``images``:
+    the structures' mean images per evaluation (default: the initial layout's)."""
     u = unit_costs(cal, sc.dim, sc.numerics.kernel, sc.numerics.h_factor)
     if newton is None:
         entry = cal["dims"].get(str(sc.dim), {})
@@ -719,13 +773,16 @@ def _wall(cal: dict, sc: Scenario, feats: dict, steps: float, awake: float = 1.0
     b = u["B"] + u["newton_s"] * max(newton - 1.0, 0.0)
     if sc.numerics.gradient_correction:
         b += u["correction_s"]
-    per_step = (u["A"] + u["boundary_particle_s"] * feats.get("n_boundary_particles", 0)
+    if images is None:
+        images = feats.get("n_structure_images", 0)
+    per_step = (u["A"] + u["structure_image_s"] * images
                 + awake * (b * feats["n_eff"]
                            + u["bed_segment_s"] * feats["n_particles"] * feats["bed_segments"]))
     factor, how = wall_over_cpu(cal, sc.dim)
     return steps * per_step * factor, dict(u, per_step_s=per_step * factor,
                                            cpu_per_step_s=per_step, wall_over_cpu_now=factor,
-                                           wall_over_cpu_how=how, newton_iterations=newton)
+                                           wall_over_cpu_how=how, newton_iterations=newton,
+                                           structure_images=images)
 
 
 # ------------------------------------------------------------------------------ steps
@@ -771,7 +828,9 @@ def count_steps(sc: Scenario, cal: dict, budget_s: float | None = None,
     The twin also counts Newton iterations per depth solve (a fixed-step scenario runs one for
     this alone). They grow as the spacing coarsens (the depth changes more per step):
     ``how["newton_iterations"]`` = 1 + (twin's - 1) / f, measured within about 0.15 of the
-    run's on the reference cases at f = 2."""
+    run's on the reference cases at f = 2. And (2D) the structures' images per evaluation:
+    ``how["structure_images"]`` = the twin's images per particle / f x the scenario's
+    particles (a face's images are a fixed number of cells deep)."""
     feats = feats or features(sc)
     fixed = sc.numerics.dt is not None
     budget = TWIN_BUDGET_S if budget_s is None else budget_s
@@ -842,6 +901,9 @@ def count_steps(sc: Scenario, cal: dict, budget_s: float | None = None,
                 twin_s=round(sum(r["seconds"] for r in runs), 4), stops=intervals + 1,
                 twin_newton_iterations=round(best["newton"], 4),
                 newton_iterations=round(1.0 + max(best["newton"] - 1.0, 0.0) / best["factor"], 4))
+    if dim == 2 and sc.structures:
+        info["twin_structure_images_per_particle"] = round(best["images"], 6)
+        info["structure_images"] = round(best["images"] / best["factor"] * n, 2)
     if best["awake"] < 1.0:
         info["awake_fraction"] = best["awake"]
     if fixed:
@@ -901,7 +963,7 @@ def _run_twin(twin: Scenario, budget: float, threads: int | None) -> dict:
             awake = float(w[2]) / max(run.n0 * run.steps, 1)
         return {"steps": int(run.steps), "t": float(run.t), "pieces": len(trace), "trace": trace,
                 "particles": int(run.n0), "seconds": secs, "awake": min(max(awake, 0.0), 1.0),
-                "newton": newton_iterations(run)}
+                "newton": newton_iterations(run), "images": structure_images(run)}
     finally:
         if old is not None:
             import numba
@@ -945,7 +1007,7 @@ def quick_estimate(scenario, calibration: dict | None = None, budget_s: float | 
     feats = features(sc_run)
     steps, how = count_steps(sc_run, cal, budget_s, feats, threads)
     wall, u = _wall(cal, sc_run, feats, steps, how.get("awake_fraction", 1.0),
-                    how.get("newton_iterations"))
+                    how.get("newton_iterations"), how.get("structure_images"))
     preset = choice.preset if choice else sc_run.numerics.preset
     band, band_note = error_band(sc_run.dim, preset)
     age = time.time() - cal.get("measured_at_newest", cal.get("measured_at", time.time()))
@@ -963,10 +1025,10 @@ def quick_estimate(scenario, calibration: dict | None = None, budget_s: float | 
         "error_band_note": band_note,
         "basis": {
             "model": "wall = steps x (A + B x particles + beta x particles x extra bed "
-                     "segments + gamma x boundary particles) x load scale (tews.estimate)",
+                     "segments + gamma x structure images) x load scale (tews.estimate)",
             "unit_costs": {"A_s_per_step": u["A"], "B_s_per_particle_step": u["B"],
                            "bed_s_per_segment_particle_step": u["bed_segment_s"],
-                           "s_per_boundary_particle_step": u["boundary_particle_s"],
+                           "s_per_structure_image_step": u["structure_image_s"],
                            "s_per_particle_newton_iteration": u["newton_s"],
                            "s_per_particle_step_gradient_correction": u["correction_s"]
                            if sc_run.numerics.gradient_correction else 0.0,
@@ -975,8 +1037,9 @@ def quick_estimate(scenario, calibration: dict | None = None, budget_s: float | 
                            "wall_over_cpu": u["wall_over_cpu_now"],
                            "wall_s_per_step": u["per_step_s"], "note": u["note"]},
             "features": {k: feats[k] for k in ("n_eff", "bed_segments") if k in feats}
-            | ({"n_boundary_particles": feats["n_boundary_particles"]}
-               if feats.get("n_boundary_particles") else {}),
+            | ({"n_structure_images_initial": feats["n_structure_images"],
+                "n_structure_images": u["structure_images"]}
+               if sc_run.structures else {}),
             "steps": how,
             "calibration": {"measured_at": cal.get("measured_at"), "age_s": round(age, 1),
                             "probe": cal.get("probe"), "threads": cal.get("threads"),

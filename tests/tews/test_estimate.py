@@ -165,9 +165,13 @@ def test_2d_estimate_and_error_band(cal):
     e = estimate(get_case("radial-dam-break", spacing=0.08), cal)
     assert e["dim"] == 2 and e["error_band_pct"] == list(E.ERROR_BAND_PCT_2D["standard"])
     assert e["basis"]["unit_costs"]["note"].startswith("2D quintic")  # tews.lattice's choice
-    e = estimate(get_case("dam-break-structure", spacing=0.04, duration=0.2), cal)
-    assert e["basis"]["features"]["n_boundary_particles"] > 0
-    assert e["basis"]["unit_costs"]["s_per_boundary_particle_step"] >= 0
+    # the column stands in the wet bed's few columns until the bore comes (0.25 s): the twin
+    # counts the images the flow brings, the initial layout only those at rest
+    e = estimate(get_case("dam-break-structure", spacing=0.04, duration=1.0), cal)
+    feats = e["basis"]["features"]
+    assert feats["n_structure_images"] > 2 * max(feats["n_structure_images_initial"], 1)
+    assert e["basis"]["unit_costs"]["s_per_structure_image_step"] > 0
+    assert cal["dims"]["2"]["structure_probe"]["images"] > 0
 
 
 def test_estimate_cli(tmp_path, capsys):

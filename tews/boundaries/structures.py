@@ -107,7 +107,7 @@ BP_X, BP_Y, BP_NX, BP_NY, BP_S, BP_DP = range(6)
 
 def pack_structures(scenario, spacing: float):
     """(boxes[n_s, 5] = x0, x1, y0, y1, the images' blending length; boundary particles
-    [n_bp, 6]).
+    [n_bp, 6], box by box in the boxes' order: add_structure_repulsion relies on it).
 
     Each edge of length L gets ceil(L / dp) + 1 particles (dp = spacing / 2), ends included,
     at the edge's own spacing L / ceil(L / dp) (row BP_DP), so the raised cosines P of one edge
@@ -131,6 +131,117 @@ def pack_structures(scenario, spacing: float):
     boxes = np.array(boxes, dtype=np.float64).reshape(-1, 5)
     bp = np.array(rows, dtype=np.float64).reshape(-1, 6)
     return boxes, bp
+
+
+# ------------------------------------------------------------------ which points are near a box
+# A scene with many boxes (a harbour's buildings) must not test every particle against every
+# box: a 5 m x 5 m basin of 40,000 columns (0.3 m of still water, spacing 0.025 m, Johnson, one
+# thread) with 100 boxes of 0.1 m took 81 ms a step against 28 ms without them (two passes
+# over every particle per box for the images, one for the guard, which also tested every
+# boundary particle of every box, one for the watertightness check); with the box grid
+# below and each box's own boundary particles, 38-39 ms (its 4,800 images, 12 % more points,
+# are most of the rest), 16 boxes 31 ms, one box as before (benchmarks/many_structures.py).
+GRID_MAX_CELLS_PER_BOX = 64  # the lookup grid's cells per box at most (box_grid)
+
+
+@nb.njit(cache=True)
+def box_grid(boxes, pad):
+    """A uniform grid over the boxes grown by ``pad`` on every side, each cell listing (in
+    increasing order) the boxes whose grown rectangle meets it: (meta = [x_lo, y_lo, 1 / cell,
+    nx, ny], start[nx ny + 1], members). A cell is about the size of a grown box, the mean of
+    their larger sides plus 2 pad, and the grid has at most GRID_MAX_CELLS_PER_BOX cells per
+    box (a long breakwater spans many cells, a building one to four)."""
+    ns = boxes.shape[0]
+    if ns == 0:
+        return np.array([0.0, 0.0, 1.0, 0.0, 0.0]), np.zeros(1, dtype=np.int64), \
+            np.empty(0, dtype=np.int64)
+    x_lo, x_hi, y_lo, y_hi = math.inf, -math.inf, math.inf, -math.inf
+    size = 0.0
+    for s in range(ns):
+        x_lo = min(x_lo, boxes[s, 0] - pad)
+        x_hi = max(x_hi, boxes[s, 1] + pad)
+        y_lo = min(y_lo, boxes[s, 2] - pad)
+        y_hi = max(y_hi, boxes[s, 3] + pad)
+        size += max(boxes[s, 1] - boxes[s, 0], boxes[s, 3] - boxes[s, 2]) / ns
+    cell = max(size + 2.0 * pad, 1e-12)
+    width = max(x_hi - x_lo, 1e-12)
+    height = max(y_hi - y_lo, 1e-12)
+    cell = max(cell, math.sqrt(width * height / (GRID_MAX_CELLS_PER_BOX * ns)))
+    nx = max(int(math.ceil(width / cell)), 1)
+    ny = max(int(math.ceil(height / cell)), 1)
+    inv = 1.0 / cell
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    members = np.empty(0, dtype=np.int64)
+    fill = np.empty(0, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for c in range(nx * ny):
+                start[c + 1] += start[c]
+            members = np.empty(start[nx * ny], dtype=np.int64)
+            fill = start[:-1].copy()
+        for s in range(ns):
+            cx0 = min(max(int((boxes[s, 0] - pad - x_lo) * inv), 0), nx - 1)
+            cx1 = min(max(int((boxes[s, 1] + pad - x_lo) * inv), 0), nx - 1)
+            cy0 = min(max(int((boxes[s, 2] - pad - y_lo) * inv), 0), ny - 1)
+            cy1 = min(max(int((boxes[s, 3] + pad - y_lo) * inv), 0), ny - 1)
+            for cy in range(cy0, cy1 + 1):
+                for cx in range(cx0, cx1 + 1):
+                    c = cy * nx + cx
+                    if sweep == 0:
+                        start[c + 1] += 1
+                    else:
+                        members[fill[c]] = s
+                        fill[c] += 1
+    meta = np.array([x_lo, y_lo, inv, float(nx), float(ny)])
+    return meta, start, members
+
+
+@nb.njit(cache=True, inline="always")
+def _grid_cell(x_lo, y_lo, inv, nx, ny, px, py):
+    """The lookup grid's cell of a point, or -1 outside the grid (near no box). The grid's
+    meta comes as scalars: read from its array inside a loop that stores to x and u, it was
+    reloaded at every particle (the stores might alias it), 6x slower with one box."""
+    fx = (px - x_lo) * inv
+    fy = (py - y_lo) * inv
+    if fx < 0.0 or fy < 0.0 or fx >= nx or fy >= ny:
+        return -1
+    return int(fy) * nx + int(fx)
+
+
+@nb.njit(cache=True)
+def points_near_boxes(boxes, pad, x, y, n, tx, ty, total):
+    """For each box, the points within ``pad`` of it (its rectangle grown by pad), in
+    increasing index: (start[n_boxes + 1], index), box s's points index[start[s]:start[s + 1]].
+    Points j < n are (x[j], y[j]), the others (tx[j], ty[j]) up to ``total`` (the walls'
+    images). One lookup in the box grid per point, a rectangle test per box of its cell."""
+    ns = boxes.shape[0]
+    meta, cstart, members = box_grid(boxes, pad)
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
+    start = np.zeros(ns + 1, dtype=np.int64)
+    index = np.empty(0, dtype=np.int64)
+    fill = np.empty(0, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for s in range(ns):
+                start[s + 1] += start[s]
+            index = np.empty(start[ns], dtype=np.int64)
+            fill = start[:-1].copy()
+        for j in range(total):
+            px = x[j] if j < n else tx[j]
+            py = y[j] if j < n else ty[j]
+            c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, px, py)
+            if c < 0:
+                continue
+            for m in range(cstart[c], cstart[c + 1]):
+                s = members[m]
+                if (px > boxes[s, 0] - pad and px < boxes[s, 1] + pad and
+                        py > boxes[s, 2] - pad and py < boxes[s, 3] + pad):
+                    if sweep == 0:
+                        start[s + 1] += 1
+                    else:
+                        index[fill[s]] = j
+                        fill[s] += 1
+    return start, index
 
 
 @nb.njit(cache=True, inline="always")
@@ -187,35 +298,49 @@ def add_structure_repulsion(boxes, bp, rho, x, y, u, v, h, vol, n, ax, ay,
                             force):
     """ax, ay += repulsion on every water particle near a structure; force[s] = (F_x, F_y).
 
-    A particle is tested against structure s only when it lies within 2 h_i of s's box, and
-    against its boundary particles within 2 h_i (box test); in a corner quadrant (outside both
-    edges meeting at a corner) the corner's guard acts too (``_corner_guard``). The
-    force is the sum of the reactions -m_i a_i in particle order. Serial: the loop is a box
-    test for nearly every particle (~30 us at 2,673 particles), cheaper than waking a second
-    thread (~170 us measured when it was a parallel loop).
+    A particle is tested against structure s only when it lies within 2 h_i of s's box (the
+    boxes of its cell in box_grid, in order), and against its boundary particles within
+    2 h_i (box test); in a corner quadrant (outside both edges meeting at a corner) the
+    corner's guard acts too (``_corner_guard``). The force is the sum of the reactions
+    -m_i a_i in particle order. Serial: the loop is a grid lookup for nearly every particle
+    (~30 us at 2,673 particles), cheaper than waking a second thread (~170 us measured when
+    it was a parallel loop).
     """
     ns = boxes.shape[0]
-    nbp = bp.shape[0]
+    # the rows of box s are first[s] .. first[s + 1] (pack_structures lays them box by box):
+    # a particle near a box visits its rows only (every box's, when there are 100 boxes,
+    # had the pairs grow as boxes squared)
+    first = np.zeros(ns + 1, dtype=np.int64)
+    for k in range(bp.shape[0]):
+        first[int(bp[k, BP_S]) + 1] += 1
     for s in range(ns):
-        fxs = 0.0
-        fys = 0.0
-        for i in range(n):
-            xi = x[i]
-            yi = y[i]
-            hi = h[i]
-            reach = 2.0 * hi
-            if (xi < boxes[s, 0] - reach or xi > boxes[s, 1] + reach or
-                    yi < boxes[s, 2] - reach or yi > boxes[s, 3] + reach):
+        first[s + 1] += first[s]
+    h_top = 0.0
+    for i in range(n):
+        h_top = max(h_top, h[i])
+    meta, cstart, members = box_grid(boxes, 2.0 * h_top)
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
+    force[:ns] = 0.0
+    for i in range(n):
+        xi = x[i]
+        yi = y[i]
+        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, xi, yi)
+        if c < 0:
+            continue
+        hi = h[i]
+        reach = 2.0 * hi
+        mass = rho * vol[i]
+        for slot in range(cstart[c], cstart[c + 1]):
+            s = members[slot]
+            x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
+            if xi < x0 - reach or xi > x1 + reach or yi < y0 - reach or yi > y1 + reach:
                 continue
             sx = 0.0
             sy = 0.0
-            x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
             if (xi < x0 or xi > x1) and (yi < y0 or yi > y1):
                 sx, sy = _corner_guard(xi, yi, hi, u[i], v[i], x0 if xi < x0 else x1,
                                        y0 if yi < y0 else y1)
-            for k in range(nbp):
-                if int(bp[k, BP_S]) != s:
-                    continue
+            for k in range(first[s], first[s + 1]):
                 if abs(xi - bp[k, BP_X]) >= reach + bp[k, BP_DP] or \
                         abs(yi - bp[k, BP_Y]) >= reach + bp[k, BP_DP]:
                     continue
@@ -225,11 +350,8 @@ def add_structure_repulsion(boxes, bp, rho, x, y, u, v, h, vol, n, ax, ay,
                 sy += fy
             ax[i] += sx
             ay[i] += sy
-            m = rho * vol[i]
-            fxs += -m * sx
-            fys += -m * sy
-        force[s, 0] = fxs
-        force[s, 1] = fys
+            force[s, 0] += -mass * sx
+            force[s, 1] += -mass * sy
 
 
 # image codes of a structure's mirrors (tews.boundaries.walls codes in bits 0-3): box s's
@@ -302,27 +424,46 @@ def _mirror_point(face, px, py, x0, x1, y0, y1):
 
 
 @nb.njit(cache=True)
-def _presence(kind, face, px, py, x0, x1, y0, y1, src, count, sx, sy, area, hs, reach):
+def _presence(kind, face, px, py, x0, x1, y0, y1, count, fx, fy, farea, fh, reach):
     """P_g at image point p: min(1, s_g(q) / PRESENCE_HALF), the Shepard sum of face g's
-    sources at q, p's mirror across g (add_structure_images); the sources are in order along
-    the face, and only those within ``reach`` of q along it are summed."""
+    sources at q, p's mirror across g (add_structure_images). The sources (positions fx, fy,
+    plan areas farea, smoothing lengths fh: row g of the face tables) are in order along the
+    face; only those within ``reach`` of q along it can count. They are summed outward from
+    q, nearest along the face first, and the sum stops once it reaches PRESENCE_HALF (every
+    term is >= 0, so P is then 1 exactly): water beside the face is found within its first
+    few columns (tews.estimate's probe box, quintic, 96 images: one image build 185 -> 98 us,
+    the sum from the window's start to its end before)."""
     qx, qy = _mirror_point(face, px, py, x0, x1, y0, y1)
     q_along = qy if face < 2 else qx
-    lo, hi = 0, count  # the first source at or beyond q_along - reach
+    lo, hi = 0, count  # the first source at or beyond q_along
     while lo < hi:
         mid = (lo + hi) // 2
-        j = src[face, mid]
-        if (sy[j] if face < 2 else sx[j]) < q_along - reach:
+        if (fy[face, mid] if face < 2 else fx[face, mid]) < q_along:
             lo = mid + 1
         else:
             hi = mid
+    up = lo  # next source upward (along >= q_along)
+    down = lo - 1  # next source downward
     total = 0.0
-    for m in range(lo, count):
-        j = src[face, m]
-        if (sy[j] if face < 2 else sx[j]) > q_along + reach:
-            break
-        r = math.hypot(sx[j] - qx, sy[j] - qy)
-        total += area[j] * kernel_w(kind, 2, r, hs[j])
+    while total < PRESENCE_HALF:
+        d_up = math.inf
+        if up < count:
+            d_up = (fy[face, up] if face < 2 else fx[face, up]) - q_along
+        d_down = math.inf
+        if down >= 0:
+            d_down = q_along - (fy[face, down] if face < 2 else fx[face, down])
+        if d_up <= d_down:
+            if d_up > reach:
+                break
+            m = up
+            up += 1
+        else:
+            if d_down > reach:
+                break
+            m = down
+            down -= 1
+        r = math.hypot(fx[face, m] - qx, fy[face, m] - qy)
+        total += farea[face, m] * kernel_w(kind, 2, r, fh[face, m])
     return min(1.0, total / PRESENCE_HALF)
 
 
@@ -375,10 +516,19 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
 
     cap = tx.shape[0]
     n_walls = min(k, cap)  # the walls' images end here (tews.boundaries.walls.build_images)
+    h_top = 0.0
+    for i in range(n):
+        h_top = max(h_top, h[i])
+    # every point within any reach below of a box (a reach is at most IMAGE_MARGIN kappa h_top)
+    near_start, near_all = points_near_boxes(boxes, IMAGE_MARGIN * kappa * h_top, x, y, n,
+                                             tx, ty, n_walls)
     for s in range(boxes.shape[0]):
         x0, x1, y0, y1, eps = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3], boxes[s, 4]
         h_near = 0.0
-        for i in range(n):
+        for m in range(near_start[s], near_start[s + 1]):
+            i = near_all[m]
+            if i >= n:
+                break  # the walls' images follow the reals
             r = IMAGE_MARGIN * kappa * h[i]
             if x[i] > x0 - r and x[i] < x1 + r and y[i] > y0 - r and y[i] < y1 + r:
                 h_near = max(h_near, h[i])
@@ -389,20 +539,30 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
                         1.0 if y0 > bounds[2] + tol else 0.0,
                         1.0 if y1 < bounds[3] - tol else 0.0])
         # the sources beside each face (reals, then the walls' images beyond a side the box
-        # stands against): counted, then listed
+        # stands against): the points near the box first, then counted and listed per face
+        near = np.empty(near_start[s + 1] - near_start[s], dtype=np.int64)
+        n_near = 0
+        for m in range(near_start[s], near_start[s + 1]):
+            j = near_all[m]
+            i = j if j < n else tsrc[j]
+            xj = x[j] if j < n else tx[j]
+            yj = y[j] if j < n else ty[j]
+            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
+            if xj > x0 - reach and xj < x1 + reach and yj > y0 - reach and yj < y1 + reach:
+                near[n_near] = j
+                n_near += 1
         counts = np.zeros(4, dtype=np.int64)
         src = np.empty((4, 1), dtype=np.int64)
         for sweep in range(2):
             if sweep == 1:
                 src = np.empty((4, max(counts.max(), 1)), dtype=np.int64)
                 counts[:] = 0
-            for j in range(n_walls):
+            for m in range(n_near):
+                j = near[m]
                 i = j if j < n else tsrc[j]
                 xj = x[j] if j < n else tx[j]
                 yj = y[j] if j < n else ty[j]
                 reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
-                if xj <= x0 - reach or xj >= x1 + reach or yj <= y0 - reach or yj >= y1 + reach:
-                    continue  # beside no face (most particles, with a box in a wide basin)
                 for face in range(4):
                     if wet[face] == 0.0:
                         continue
@@ -412,40 +572,44 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
                         if sweep == 1:
                             src[face, counts[face]] = j
                         counts[face] += 1
-        # the sources' positions, plan areas V / d and smoothing lengths, for the presence
-        sx = np.empty(n_walls)
-        sy = np.empty(n_walls)
-        area = np.zeros(n_walls)
-        hs = np.ones(n_walls)
-        for face in range(4):
-            for m in range(counts[face]):
-                j = src[face, m]
-                i = j if j < n else tsrc[j]
-                sx[j] = x[j] if j < n else tx[j]
-                sy[j] = y[j] if j < n else ty[j]
-                area[j] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
-                hs[j] = h[i]
-        # each face's sources in order along it, and their largest reach: a presence sums
-        # only those within reach of its point (a long breakwater has thousands)
-        along = np.empty(src.shape[1])
+        # each face's sources in order along it (a presence sums a window of them: a long
+        # breakwater has thousands), with their positions, plan areas V / d and smoothing
+        # lengths, and the face's largest reach
+        width_src = src.shape[1]
+        fx = np.empty((4, width_src))
+        fy = np.empty((4, width_src))
+        farea = np.empty((4, width_src))
+        fh = np.empty((4, width_src))
+        along = np.empty(width_src)
         reach_of = np.zeros(4)
         for face in range(4):
             c = counts[face]
             for m in range(c):
                 j = src[face, m]
-                along[m] = sy[j] if face < 2 else sx[j]
-                reach_of[face] = max(reach_of[face], kappa * hs[j])
+                if face < 2:
+                    along[m] = y[j] if j < n else ty[j]
+                else:
+                    along[m] = x[j] if j < n else tx[j]
             order = np.argsort(along[:c])
             src[face, :c] = src[face, :c][order]
+            for m in range(c):
+                j = src[face, m]
+                i = j if j < n else tsrc[j]
+                fx[face, m] = x[j] if j < n else tx[j]
+                fy[face, m] = y[j] if j < n else ty[j]
+                farea[face, m] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
+                fh[face, m] = h[i]
+                reach_of[face] = max(reach_of[face], kappa * h[i])
         for face in range(4):
             for m in range(counts[face]):
                 j = src[face, m]
                 i = j if j < n else tsrc[j]
-                _, _, gx, gy = _source_image(face, sx[j], sy[j], x0, x1, y0, y1, wet, j >= n)
+                _, _, gx, gy = _source_image(face, fx[face, m], fy[face, m], x0, x1, y0, y1,
+                                             wet, j >= n)
                 w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
                 if w < 1.0 - PRESENCE_SKIP:  # another face's family competes here
                     w = _weight_with_presence(kind, gx, gy, x0, x1, y0, y1, face, eps, wet,
-                                              src, counts, sx, sy, area, hs, reach_of)
+                                              counts, fx, fy, farea, fh, reach_of)
                 if w < IMAGE_MIN_WEIGHT:
                     continue
                 # the box's mirror composed with the source's own (a wall's image): the axis
@@ -461,8 +625,8 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
 
 
 @nb.njit(cache=True)
-def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, src, counts, sx, sy,
-                          area, hs, reach_of):
+def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, counts, fx, fy,
+                          farea, fh, reach_of):
     """w_f = e_f P_f / sum_g e_g P_g at p (add_structure_images), P_g = 1 where e_g is
     negligible against the largest term."""
     dist = np.array([px - x0, x1 - px, py - y0, y1 - py])
@@ -477,7 +641,7 @@ def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, src, cou
             continue
         e = math.exp(-(dist[g] - dmin) / eps)
         if e > PRESENCE_SKIP:
-            e *= _presence(kind, g, px, py, x0, x1, y0, y1, src, counts[g], sx, sy, area, hs,
+            e *= _presence(kind, g, px, py, x0, x1, y0, y1, counts[g], fx, fy, farea, fh,
                            reach_of[g])
         total += e
         if g == face:
@@ -488,9 +652,14 @@ def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, src, cou
 @nb.njit(cache=True)
 def inside_structure(boxes, x, y, n):
     """Index of the first particle strictly inside a box, or -1."""
-    ns = boxes.shape[0]
+    meta, cstart, members = box_grid(boxes, 0.0)
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
     for i in range(n):
-        for s in range(ns):
+        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, x[i], y[i])
+        if c < 0:
+            continue
+        for m in range(cstart[c], cstart[c + 1]):
+            s = members[m]
             if boxes[s, 0] < x[i] < boxes[s, 1] and boxes[s, 2] < y[i] < boxes[s, 3]:
                 return i
     return -1
@@ -502,36 +671,52 @@ def reflect_from_structures(boxes, x, y, u, v, n, bounds):
     face, its velocity's normal component pointing out (module doc). A face on (or beyond) a
     side of the domain, ``bounds`` = (x_lo, x_hi, y_lo, y_hi), is not one water can have come
     through, and its mirror would be outside the domain: it is not a candidate (a box built
-    from wall to wall).
+    from wall to wall). The boxes are taken in order, each against the particle's position
+    after the ones before (found through the box grid: the first box from s on whose
+    rectangle holds it).
 
     Returns (reflections, the first particle still inside a box afterwards or -1).
     """
-    ns = boxes.shape[0]
+    meta, cstart, members = box_grid(boxes, 0.0)
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
     count = 0
     big = math.inf
     for i in range(n):
-        for s in range(ns):
+        if _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, x[i], y[i]) < 0:
+            continue  # near no box (most particles)
+        s_from = 0
+        while True:
+            s = -1
+            c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, x[i], y[i])
+            if c >= 0:
+                for m in range(cstart[c], cstart[c + 1]):
+                    b = members[m]
+                    if (b >= s_from and boxes[b, 0] < x[i] < boxes[b, 1] and
+                            boxes[b, 2] < y[i] < boxes[b, 3]):
+                        s = b
+                        break
+            if s < 0:
+                break
+            s_from = s + 1
             x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
             xi = x[i]
             yi = y[i]
-            if not (x0 < xi < x1 and y0 < yi < y1):
-                continue
             count += 1
             # depth past each face: the nearest is the one the particle came through
             d_lo_x = xi - x0 if x0 > bounds[0] else big
             d_hi_x = x1 - xi if x1 < bounds[1] else big
             d_lo_y = yi - y0 if y0 > bounds[2] else big
             d_hi_y = y1 - yi if y1 < bounds[3] else big
-            m = min(min(d_lo_x, d_hi_x), min(d_lo_y, d_hi_y))
-            if m == big:  # a box filling the domain: nowhere to put it
+            nearest = min(min(d_lo_x, d_hi_x), min(d_lo_y, d_hi_y))
+            if nearest == big:  # a box filling the domain: nowhere to put it
                 continue
-            if m == d_lo_x:
+            if nearest == d_lo_x:
                 x[i] = 2.0 * x0 - xi
                 u[i] = -abs(u[i])
-            elif m == d_hi_x:
+            elif nearest == d_hi_x:
                 x[i] = 2.0 * x1 - xi
                 u[i] = abs(u[i])
-            elif m == d_lo_y:
+            elif nearest == d_lo_y:
                 y[i] = 2.0 * y0 - yi
                 v[i] = -abs(v[i])
             else:

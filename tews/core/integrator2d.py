@@ -83,8 +83,10 @@ N_FLAGS = 12
 # comparison), the kernel-smoothed grid bed (tabulated, tews.core.gridbed2d)
 BED_FLAT, BED_SMOOTHED, BED_POINT, BED_GRID_SMOOTHED = 0, 1, 2, 3
 (S_NEWTON_FAIL, S_NEWTON_IT, S_OUT_VOL, S_MIN_DEPTH, S_MAX_SPEED, S_DEPTH_SOLVES, S_IMAGES,
- S_REFLECT, S_H_HELD, S_STRUCT_REFLECT) = range(10)
-N_STATS = 10
+ S_REFLECT, S_H_HELD, S_STRUCT_REFLECT, S_STRUCT_IMAGES) = range(11)
+# S_STRUCT_IMAGES: the structures' images summed over evaluations (per depth solve, S_DEPTH_SOLVES
+# counts particles: the cost model's structure feature, tews.estimate.structure_images)
+N_STATS = 11
 
 
 @nb.njit(cache=True, inline="always")
@@ -212,6 +214,7 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats, boxes):
     total = build_images(state[X], state[Y], state[H], n, bounds, is_wall, kappa, ext_f[TX],
                          ext_f[TY], ext_i[TSRC], ext_i[TCODE])
     ext_f[TW, :min(total, ext_f.shape[1])] = 1.0
+    walls_total = total
     if flags[F_STRUCT] == 1:
         total = add_structure_images(boxes, state[X], state[Y], state[H], state[VOL],
                                      state[DEPTH], n, kind, kappa, bounds, total, ext_f[TX],
@@ -220,6 +223,7 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats, boxes):
     no_cells = np.zeros(1, dtype=np.int64)
     if total > ext_f.shape[1]:
         return GROW, total, total, meta, 0, 0, no_cells
+    stats[S_STRUCT_IMAGES] += total - walls_total
     stats[S_IMAGES] = total - n
     meta, nx, ny = cell_grid(ext_f[TX], ext_f[TY], state[H], total, n, kappa, 2 * total + 64)
     cell_start = np.empty(nx * ny + 1, dtype=np.int64)
