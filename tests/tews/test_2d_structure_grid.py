@@ -123,3 +123,43 @@ def test_the_guard_sees_each_box_own_boundary_particles():
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
     assert np.array_equal(out[0][2][0], out[1][2][0])
     assert np.all(out[1][2][1] == 0.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 12))
+def test_each_box_images_are_its_own_whatever_the_other_boxes(seed, count):
+    """The images of boxes built together (through the grid's near lists) are those of each
+    box built alone, box after box: same points, parents, weights, and codes but for the box's
+    tag (its index + 1 in the high bits)."""
+    from tews.boundaries.structures import BOX_CODE_SHIFT, add_structure_images
+
+    rng = np.random.default_rng(seed)
+    boxes = _boxes(rng, count, span=3.0)
+    boxes[:, 4] = 0.025  # the blending length: half a spacing of 0.05 m
+    n = 1500
+    x = rng.uniform(0.0, 4.0, n)
+    y = rng.uniform(0.0, 4.0, n)
+    h = rng.uniform(0.04, 0.08, n)
+    depth = rng.uniform(0.01, 0.3, n)
+    vol = depth * 0.05 ** 2
+    bounds = np.array([0.0, 4.0, 0.0, 4.0])
+
+    def build(bx):
+        cap = 40 * n
+        tx, ty, tw = np.zeros(cap), np.zeros(cap), np.zeros(cap)
+        tsrc, tcode = np.zeros(cap, np.int64), np.zeros(cap, np.int64)
+        k = add_structure_images(bx, x, y, h, vol, depth, n, 3, 2.0, bounds, n, tx, ty, tsrc,
+                                 tcode, tw)
+        assert k <= cap
+        return tx[n:k], ty[n:k], tsrc[n:k], tcode[n:k], tw[n:k]
+
+    together = build(boxes)
+    alone = [build(boxes[s:s + 1]) for s in range(count)]
+    for field in range(3):
+        assert np.array_equal(together[field], np.concatenate([a[field] for a in alone]))
+    assert np.array_equal(together[4], np.concatenate([a[4] for a in alone]))
+    low = (1 << BOX_CODE_SHIFT) - 1
+    assert np.array_equal(together[3] & low, np.concatenate([a[3] & low for a in alone]))
+    tags = np.concatenate([np.full(a[3].size, s + 1) for s, a in enumerate(alone)])
+    assert np.array_equal(together[3] >> BOX_CODE_SHIFT, tags)
+    assert together[0].size > 0

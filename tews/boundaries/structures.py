@@ -512,6 +512,9 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
     presence moves smoothly as water comes (a kernel sum of the columns' last depths and
     smoothing lengths); P is taken as 1 where the face's term is negligible anyway
     (e_g < PRESENCE_SKIP e_f), so boxes thick against eps cost nothing more.
+
+    Each box looks only at the points near it (points_near_boxes: one lookup in the box grid
+    per point), so many boxes cost as the water beside them.
     """
 
     cap = tx.shape[0]
