@@ -4,12 +4,18 @@ of 0.1 m on a 0.45 m grid (a harbour's buildings), one solver thread. Prints (an
 the loop's wall time per step, the median of ``--repeat`` runs, with the images the boxes add
 and the ratio to the basin without boxes.
 
-    .venv/bin/python benchmarks/many_structures.py --out benchmarks/results
+With ``--harbour`` also a flowing scene: a dam break (0.35 m onto 0.15 m, spacing 0.04 m,
+the defaults: quintic, CFL steps) runs 2 s up a 3 degree beach into 30 random buildings of
+0.08-0.3 m (2-7.5 spacings, off the lattice, so the run warns), against the same without
+them: loop wall, steps, time per step and structure reflections.
+
+    .venv/bin/python benchmarks/many_structures.py --harbour --out benchmarks/results
 
 Measured on the development machine (2 shared cores, AMD EPYC, load < 1), before and after
 the box grid of tews.boundaries.structures (every particle tested against every box, and
-every box's boundary particles, before): 100 boxes 81 -> 38-39 ms a step against 28-31 ms
-without boxes; 16 boxes 35 -> 31 ms.
+every box's boundary particles, before): 100 boxes 81 -> 36-40 ms a step against 28-31 ms
+without boxes (1.26-1.38x); 16 boxes 35 -> 31 ms. Harbour: 12.3 s, 523 steps without the
+buildings, 32.8 s, 783 steps, 4,194 structure reflections with them.
 """
 from __future__ import annotations
 
@@ -34,11 +40,34 @@ def scenario(n_boxes: int, spacing: float) -> dict:
             "duration": 0.04, "outputs": {}}
 
 
+def harbour(with_boxes: bool, seed: int = 3) -> dict:
+    """The flowing scene of ``--harbour`` (module doc), with or without its buildings."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    boxes: list = []
+    while len(boxes) < 30:
+        x0, y0 = rng.uniform(2.5, 4.6), rng.uniform(0.2, 4.6)
+        w, h = rng.uniform(0.08, 0.3), rng.uniform(0.08, 0.3)
+        b = [round(x0, 3), round(x0 + w, 3), round(y0, 3), round(y0 + h, 3)]
+        if not any(b[0] < o[1] + 0.05 and o[0] < b[1] + 0.05 and b[2] < o[3] + 0.05
+                   and o[2] < b[3] + 0.05 for o in boxes):
+            boxes.append(b)
+    return {"name": "harbour", "dim": 2, "domain": {"x": [0, 5], "y": [0, 5]},
+            "bed": {"kind": "slope", "x0": 2.0, "z0": 0.0, "slope_deg": 3.0},
+            "water": {"level": 0.15,
+                      "regions": [{"x": [0, 1.0], "y": [0, 5], "level": 0.35}]},
+            "structures": [{"name": f"b{i}", "x": b[:2], "y": b[2:]}
+                           for i, b in enumerate(boxes)] if with_boxes else [],
+            "numerics": {"spacing": 0.04}, "duration": 2.0, "outputs": {}}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spacing", type=float, default=0.025)
     ap.add_argument("--boxes", type=int, nargs="+", default=[0, 1, 16, 100])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--harbour", action="store_true", help="also the flowing harbour scene")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
 
@@ -49,7 +78,6 @@ def main(argv=None) -> int:
 
     from tews import simulation2d as s2
     from tews.scenario import load_scenario
-    from tews.simulation import simulate
 
     s2._compile_once()
     rows = []
@@ -78,6 +106,24 @@ def main(argv=None) -> int:
         ratio = f"{r['ms_per_step'] / base:.2f}x" if base else "-"
         lines.append(f"| {r['boxes']} | {r['particles']} | {r['structure_images']} | "
                      f"{r['ms_per_step']} | {ratio} |")
+    if args.harbour:
+        lines += ["", "Harbour (a dam break up a 3 degree beach into 30 random buildings, "
+                  "spacing 0.04 m, 2 s, one run each):", "",
+                  "| buildings | particles | steps | loop wall (s) | ms / step | "
+                  "structure reflections |", "|---:|---:|---:|---:|---:|---:|"]
+        for with_boxes in (False, True):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ds, _ = s2.simulate_2d(load_scenario(harbour(with_boxes)))
+            r = {"harbour_buildings": 30 if with_boxes else 0,
+                 "particles": int(ds.attrs["n_particles"]), "steps": int(ds.attrs["n_steps"]),
+                 "wall_s": round(float(ds.attrs["wall_time_s"]), 2),
+                 "structure_reflections": int(ds.attrs["structure_reflections"])}
+            r["ms_per_step"] = round(1e3 * r["wall_s"] / r["steps"], 1)
+            rows.append(r)
+            print(r, flush=True)
+            lines.append(f"| {r['harbour_buildings']} | {r['particles']} | {r['steps']} | "
+                         f"{r['wall_s']} | {r['ms_per_step']} | {r['structure_reflections']} |")
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

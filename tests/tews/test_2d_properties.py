@@ -1,6 +1,7 @@
 """Property-based stability in 2D (issue 3 with issue 6's rules): random valid 2D scenarios (a
 basin with walls or open sides, a flat, sloping or random grid bed, still water with a raised
-or lowered box of it, a structure or none, any kernel, h_factor, step, layout and correction)
+or lowered box of it, up to three structures (free, a pier from a wall, two side by side) or
+none, any kernel, h_factor, step, layout and correction)
 run a short time and keep the invariants, or stop with the solver's own SimulationError:
 
 - every value finite, every depth positive, mass kept to round-off (counting what left through
@@ -102,11 +103,23 @@ def valid_scenarios_2d(draw):
         sc["water"]["regions"] = [{"x": [_r(a * lx), _r((a + 0.3) * lx)],
                                    "y": [_r(b * ly), _r((b + 0.4) * ly)],
                                    "level": _r(level + draw(st.floats(-0.04, 0.5)))}]
-    if draw(st.booleans()):  # a column standing in the water
+    boxes = []
+    for k in range(draw(st.sampled_from([0, 0, 1, 1, 2, 3]))):
+        # columns standing in the water, one of them perhaps from a wall (a pier) or
+        # against the one before (a face shared: the box grid's neighbours)
         cx, cy = draw(st.floats(0.3, 0.7)), draw(st.floats(0.3, 0.7))
         w = draw(st.floats(0.05, 0.15))
-        sc["structures"] = [{"name": "box", "x": [_r((cx - w) * lx), _r((cx + w) * lx)],
-                             "y": [_r((cy - w) * ly), _r((cy + w) * ly)]}]
+        x = [_r((cx - w) * lx), _r((cx + w) * lx)]
+        y = [_r((cy - w) * ly), _r((cy + w) * ly)]
+        how = draw(st.sampled_from(["free", "free", "pier", "beside"]))
+        if how == "pier":
+            y = [y[0], _r(ly)]
+        elif how == "beside" and boxes:
+            x = [boxes[-1]["x"][1], _r(boxes[-1]["x"][1] + 2 * w * lx)]
+            y = list(boxes[-1]["y"])
+        boxes.append({"name": f"box{k}", "x": x, "y": y})
+    if boxes:
+        sc["structures"] = boxes
     # its seaward end first: a transect drawn from the land to the sea is refused
     # (tews.setup2d.check_transects)
     from tews.setup2d import TransectDirectionError, check_transects

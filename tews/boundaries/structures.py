@@ -139,8 +139,9 @@ def pack_structures(scenario, spacing: float):
 # thread) with 100 boxes of 0.1 m took 81 ms a step against 28 ms without them (two passes
 # over every particle per box for the images, one for the guard, which also tested every
 # boundary particle of every box, one for the watertightness check); with the box grid
-# below and each box's own boundary particles, 38-39 ms (its 4,800 images, 12 % more points,
-# are most of the rest), 16 boxes 31 ms, one box as before (benchmarks/many_structures.py).
+# below and each box's own boundary particles, 36-40 ms (1.26-1.38x; its 4,800 images, 12 %
+# more points, are most of the rest), 16 boxes 1.05-1.09x, one box as before
+# (benchmarks/many_structures.py).
 GRID_MAX_CELLS_PER_BOX = 64  # the lookup grid's cells per box at most (box_grid)
 
 
@@ -424,7 +425,8 @@ def _mirror_point(face, px, py, x0, x1, y0, y1):
 
 
 @nb.njit(cache=True)
-def _presence(kind, face, px, py, x0, x1, y0, y1, count, fx, fy, farea, fh, reach):
+def _presence(kind, kappa, face, px, py, x0, x1, y0, y1, count, fx, fy, farea, fh, reach,
+              band, depth_in):
     """P_g at image point p: min(1, s_g(q) / PRESENCE_HALF), the Shepard sum of face g's
     sources at q, p's mirror across g (add_structure_images). The sources (positions fx, fy,
     plan areas farea, smoothing lengths fh: row g of the face tables) are in order along the
@@ -432,7 +434,15 @@ def _presence(kind, face, px, py, x0, x1, y0, y1, count, fx, fy, farea, fh, reac
     q, nearest along the face first, and the sum stops once it reaches PRESENCE_HALF (every
     term is >= 0, so P is then 1 exactly): water beside the face is found within its first
     few columns (tews.estimate's probe box, quintic, 96 images: one image build 185 -> 98 us,
-    the sum from the window's start to its end before)."""
+    the sum from the window's start to its end before). A source farther across the face's
+    normal from q than its support kappa h_j adds nothing and is passed over, and a q beyond
+    every source's support (``depth_in``, p's depth inside the box behind g, at least
+    ``band``, the sources' largest distance from the face plus support) has P = 0 at once:
+    exact, and worth little: 30 buildings of 2-7 spacings in a harbour, 2,251 images, 6.3 ->
+    6.1 ms an image build (benchmarks/many_structures.py --harbour; 0.9 ms without the
+    presence: it is most of a small box's cost, about 2.4 us an image)."""
+    if depth_in >= band:
+        return 0.0
     qx, qy = _mirror_point(face, px, py, x0, x1, y0, y1)
     q_along = qy if face < 2 else qx
     lo, hi = 0, count  # the first source at or beyond q_along
@@ -462,6 +472,9 @@ def _presence(kind, face, px, py, x0, x1, y0, y1, count, fx, fy, farea, fh, reac
                 break
             m = down
             down -= 1
+        across = abs(fx[face, m] - qx) if face < 2 else abs(fy[face, m] - qy)
+        if across >= kappa * fh[face, m]:
+            continue
         r = math.hypot(fx[face, m] - qx, fy[face, m] - qy)
         total += farea[face, m] * kernel_w(kind, 2, r, fh[face, m])
     return min(1.0, total / PRESENCE_HALF)
@@ -585,6 +598,7 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
         fh = np.empty((4, width_src))
         along = np.empty(width_src)
         reach_of = np.zeros(4)
+        band_of = np.zeros(4)  # the sources' largest distance from the face plus support
         for face in range(4):
             c = counts[face]
             for m in range(c):
@@ -603,6 +617,15 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
                 farea[face, m] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
                 fh[face, m] = h[i]
                 reach_of[face] = max(reach_of[face], kappa * h[i])
+                if face == 0:
+                    off = x0 - fx[face, m]
+                elif face == 1:
+                    off = fx[face, m] - x1
+                elif face == 2:
+                    off = y0 - fy[face, m]
+                else:
+                    off = fy[face, m] - y1
+                band_of[face] = max(band_of[face], off + kappa * h[i])
         for face in range(4):
             for m in range(counts[face]):
                 j = src[face, m]
@@ -611,8 +634,9 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
                                              wet, j >= n)
                 w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
                 if w < 1.0 - PRESENCE_SKIP:  # another face's family competes here
-                    w = _weight_with_presence(kind, gx, gy, x0, x1, y0, y1, face, eps, wet,
-                                              counts, fx, fy, farea, fh, reach_of)
+                    w = _weight_with_presence(kind, kappa, gx, gy, x0, x1, y0, y1, face, eps,
+                                              wet, counts, fx, fy, farea, fh, reach_of,
+                                              band_of)
                 if w < IMAGE_MIN_WEIGHT:
                     continue
                 # the box's mirror composed with the source's own (a wall's image): the axis
@@ -628,11 +652,11 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
 
 
 @nb.njit(cache=True)
-def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, counts, fx, fy,
-                          farea, fh, reach_of):
+def _weight_with_presence(kind, kappa, px, py, x0, x1, y0, y1, face, eps, wet, counts, fx,
+                          fy, farea, fh, reach_of, band_of):
     """w_f = e_f P_f / sum_g e_g P_g at p (add_structure_images), P_g = 1 where e_g is
     negligible against the largest term."""
-    dist = np.array([px - x0, x1 - px, py - y0, y1 - py])
+    dist = (px - x0, x1 - px, py - y0, y1 - py)  # a tuple: no allocation per image
     dmin = math.inf
     for g in range(4):
         if wet[g] > 0.0:
@@ -644,8 +668,8 @@ def _weight_with_presence(kind, px, py, x0, x1, y0, y1, face, eps, wet, counts, 
             continue
         e = math.exp(-(dist[g] - dmin) / eps)
         if e > PRESENCE_SKIP:
-            e *= _presence(kind, g, px, py, x0, x1, y0, y1, counts[g], fx, fy, farea, fh,
-                           reach_of[g])
+            e *= _presence(kind, kappa, g, px, py, x0, x1, y0, y1, counts[g], fx, fy, farea,
+                           fh, reach_of[g], band_of[g], dist[g])
         total += e
         if g == face:
             mine = e
