@@ -664,11 +664,11 @@ def initial_structure_images(sc: Scenario, parts, h) -> int:
 
     from tews.boundaries.structures import add_structure_images, pack_structures
     from tews.boundaries.walls import build_images
-    from tews.core.kernels import KERNEL_IDS
+    from tews.core.kernels import KERNEL_IDS, SUPPORT
 
     n = int(parts.x.size)
     kind = KERNEL_IDS[sc.numerics.kernel]
-    kappa = 3.0 if kind == 0 else 2.0  # tews.core.integrator2d.sort_and_solve
+    kappa = float(SUPPORT[sc.numerics.kernel])
     w = sc.walls
     is_wall = np.array([w.x_min == "wall", w.x_max == "wall", (w.y_min or "wall") == "wall",
                         (w.y_max or "wall") == "wall"], dtype=np.int64)
