@@ -887,16 +887,24 @@ def warn_lattice(scenario: Scenario) -> None:
         warnings.warn(msg, RuntimeWarning, stacklevel=4)
 
 
+WARN_BOXES = 5  # the structures a layout warning names at most (the worst first)
+
+
 def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
          checkpoint_every: float | None = None, checkpoint_dir=None, resume_from=None):
     for note in check_transects(scenario):  # raises for a transect drawn land to sea
         warnings.warn(note, RuntimeWarning, stacklevel=3)
     run = build_run_2d(scenario)
-    off = [r for r in run.extra["structure_faces"] if r["offset"] > FACE_OFFSET_TOLERANCE]
+    off = sorted((r for r in run.extra["structure_faces"] if r["offset"] > FACE_OFFSET_TOLERANCE),
+                 key=lambda r: -r["offset"])
     if off:
+        # the farthest few: a harbour of 30 buildings made a warning of 3,000 characters
         fits = "; ".join(f"{r['name']}: {r['offset']:.2f} spacings off, on the cell edges at "
                          f"x {[round(v, 6) for v in r['x']]}, y {[round(v, 6) for v in r['y']]}"
-                         for r in off)
+                         for r in off[:WARN_BOXES])
+        if len(off) > WARN_BOXES:
+            fits += (f"; and {len(off) - WARN_BOXES} more boxes off, each listed by "
+                     "tews.setup2d.structure_face_offsets")
         warnings.warn("structures: a face lies off where a wall's first row of water would "
                       "stand (half a cell): the lattice could not be fitted to it, because it "
                       "lies within half a spacing of another structure's face line or of a "
@@ -906,7 +914,9 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                       "the result records structure_face_offset)", RuntimeWarning, stacklevel=3)
     thin = [r["name"] for r in run.extra["structure_faces"] if r.get("thin")]
     if thin:
-        warnings.warn(f"structures: {', '.join(thin)} thinner than two of the cells beside "
+        names = ", ".join(thin[:WARN_BOXES]) + (f" and {len(thin) - WARN_BOXES} more"
+                                                if len(thin) > WARN_BOXES else "")
+        warnings.warn(f"structures: {names} thinner than two of the cells beside "
                       "them: a face mirrors only the water within the box's thickness of it, so "
                       "water on one side only is not held (0.1 m against a wall one cell thick, "
                       "dry beyond: -39 % of the hydrostatic force, 0.17 m/s; two cells: "

@@ -300,6 +300,44 @@ def test_a_face_the_lattice_cannot_fit_is_reported():
     assert ds.attrs["structure_face_offset"] < 1e-9
 
 
+def test_many_boxes_off_the_lattice_are_reported_worst_first_and_briefly():
+    """A harbour of buildings the lattice cannot fit made one warning of 3,000 characters (30
+    boxes, each with its suggested position): the warning names the farthest WARN_BOXES and
+    counts the rest (tews.setup2d.structure_face_offsets lists them all); the thin-box
+    warning likewise."""
+    from tews.scenario import load_scenario
+    from tews.setup2d import layout_2d, structure_face_offsets
+    from tews.simulation2d import FACE_OFFSET_TOLERANCE, WARN_BOXES, simulate_2d
+
+    sc = _still_water_round_a_box([0.2, 0.4], [0.05, 0.1])
+    sc["structures"][0]["name"] = "a"
+    # eight boxes 0.03 m wide (thinner than two cells) whose left faces, 0.4-0.6 spacings
+    # past a's right face line, cannot all have their own cell edge
+    for k in range(8):
+        sc["structures"].append({"name": f"b{k}", "kind": "box",
+                                 "x": [0.41 if k < 7 else 0.415, 0.44],
+                                 "y": [round(0.2 + 0.08 * k, 3), round(0.25 + 0.08 * k, 3)]})
+    sc["duration"] = 0.02
+    sc["outputs"] = {}
+    scenario = load_scenario(sc)
+    faces = structure_face_offsets(scenario, layout_2d(scenario))
+    off = sorted((r for r in faces if r["offset"] > FACE_OFFSET_TOLERANCE),
+                 key=lambda r: -r["offset"])
+    thin = [r["name"] for r in faces if r.get("thin")]
+    assert len(off) > WARN_BOXES and len(thin) > WARN_BOXES  # the scene does what it says
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        simulate_2d(scenario)
+    texts = [str(w.message) for w in caught if str(w.message).startswith("structures:")]
+    text = next(t for t in texts if "could not be fitted" in t)
+    assert text.count("spacings off, on the cell edges") == WARN_BOXES
+    assert f"({off[0]['name']}: {off[0]['offset']:.2f} spacings off" in text  # worst first
+    assert f"and {len(off) - WARN_BOXES} more boxes off" in text and len(text) < 1500
+    text = next(t for t in texts if "thinner than two" in t)
+    assert text.startswith(f"structures: {', '.join(thin[:WARN_BOXES])} and "
+                           f"{len(thin) - WARN_BOXES} more thinner than two")
+
+
 def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
     """Found by the nightly hypothesis profile: a thin-film particle (d 9 mm, h 0.077 m)
     sliding down a box's face at 1.5 m/s crept toward it at 0.1 m/s from 0.25 mm away, where
