@@ -98,7 +98,7 @@ def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0
         out["tews_version"] = str(attrs["tews_version"])
     if "lattice_stable" in attrs:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(attrs["lattice_stable"])
-    # 2D: one per transect; the scalar is the extreme over them (the index column)
+    # 1D's shoreline, or in 2D the extremes over the transects (each is in "transects")
     out["max_runup"], out["min_runup"] = _runup_extremes(ds)
     if "transect" in ds.coords and "max_runup" in ds:
         out["transects"] = [{"name": name, "max_runup": _f(ds["max_runup"].values[i]),

@@ -32,7 +32,7 @@ Cost model (``quick_estimate``). The loop's wall time is
   statistics, S_STRUCT_IMAGES) and scaled to the scenario's spacing (images line a face a
   fixed number of cells deep: n_img / n grows as the spacing, x 1 / f), else the images of
   the initial layout. A box the water has not reached costs next to nothing: the dam break
-  on the column at 0.02 m has 4 images at t = 0 and the probe's wet box 96 (quintic); with
+  on the column at 0.02 m has 4 images at t = 0 and the probe's wet box about 100 (quintic); with
   one cost per boundary particle (before) the dam break's was predicted 10x too high.
 - ``wall / CPU``: with one solver thread (a service worker), the load factor (``load_factor``:
   wall over CPU time of a short single-threaded loop; 1 on an idle core, k on a core shared k

@@ -68,8 +68,8 @@ class Particles2D:
     h_const: np.ndarray
     h_max: np.ndarray
     spacing: np.ndarray  # sqrt(dx dy) of the particle's lattice cell
-    spacing_x: np.ndarray | None = None  # the cell's dx and dy
-    spacing_y: np.ndarray | None = None
+    spacing_x: np.ndarray  # the cell's dx and dy
+    spacing_y: np.ndarray
 
 
 def bed_elevation_2d(scenario: Scenario, x, y) -> np.ndarray:
@@ -160,9 +160,7 @@ def structure_face_offsets(scenario: Scenario, parts: Particles2D) -> list[dict]
     holds at any thickness. tews.simulation2d warns.
     """
     out = []
-    x, y = parts.x, parts.y
-    sx = parts.spacing if parts.spacing_x is None else parts.spacing_x
-    sy = parts.spacing if parts.spacing_y is None else parts.spacing_y
+    x, y, sx, sy = parts.x, parts.y, parts.spacing_x, parts.spacing_y
     for st in scenario.structures:
         (x0, x1), (y0, y1) = st.x, st.y
         in_y = (y > y0) & (y < y1)

@@ -895,7 +895,8 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
     for note in check_transects(scenario):  # raises for a transect drawn land to sea
         warnings.warn(note, RuntimeWarning, stacklevel=3)
     run = build_run_2d(scenario)
-    off = sorted((r for r in run.extra["structure_faces"] if r["offset"] > FACE_OFFSET_TOLERANCE),
+    faces = run.extra["structure_faces"]
+    off = sorted((r for r in faces if r["offset"] > FACE_OFFSET_TOLERANCE),
                  key=lambda r: -r["offset"])
     if off:
         # the farthest few: a harbour of 30 buildings made a warning of 3,000 characters
@@ -912,7 +913,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                       "(0.31 m/s in 0.1 m of water at 0.6 spacings, docs/scenario.md); move "
                       f"the face onto the lattice's cell edges or onto the other line ({fits}; "
                       "the result records structure_face_offset)", RuntimeWarning, stacklevel=3)
-    thin = [r["name"] for r in run.extra["structure_faces"] if r.get("thin")]
+    thin = [r["name"] for r in faces if r.get("thin")]
     if thin:
         names = ", ".join(thin[:WARN_BOXES]) + (f" and {len(thin) - WARN_BOXES} more"
                                                 if len(thin) > WARN_BOXES else "")

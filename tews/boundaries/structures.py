@@ -394,6 +394,18 @@ def _face_weight(px, py, x0, x1, y0, y1, face, eps, wet):
 
 
 @nb.njit(cache=True, inline="always")
+def _mirror_point(face, px, py, x0, x1, y0, y1):
+    """p's mirror across ``face`` (0: x0, 1: x1, 2: y0, 3: y1)."""
+    if face == 0:
+        return 2.0 * x0 - px, py
+    if face == 1:
+        return 2.0 * x1 - px, py
+    if face == 2:
+        return px, 2.0 * y0 - py
+    return px, 2.0 * y1 - py
+
+
+@nb.njit(cache=True, inline="always")
 def _source_image(face, xj, yj, x0, x1, y0, y1, wet, from_wall):
     """(beside, distance to the face, mirror x, mirror y) of a source point for ``face``: a
     real column beside the face (its projection within the face), or (``from_wall``) a wall's
@@ -404,24 +416,14 @@ def _source_image(face, xj, yj, x0, x1, y0, y1, wet, from_wall):
         else:
             ok = yj > y0 and yj < y1
         dist = x0 - xj if face == 0 else xj - x1
-        return ok, dist, 2.0 * (x0 if face == 0 else x1) - xj, yj
-    if from_wall:
-        ok = (xj <= x0 and wet[0] == 0.0) or (xj >= x1 and wet[1] == 0.0)
     else:
-        ok = xj > x0 and xj < x1
-    dist = y0 - yj if face == 2 else yj - y1
-    return ok, dist, xj, 2.0 * (y0 if face == 2 else y1) - yj
-
-
-@nb.njit(cache=True, inline="always")
-def _mirror_point(face, px, py, x0, x1, y0, y1):
-    if face == 0:
-        return 2.0 * x0 - px, py
-    if face == 1:
-        return 2.0 * x1 - px, py
-    if face == 2:
-        return px, 2.0 * y0 - py
-    return px, 2.0 * y1 - py
+        if from_wall:
+            ok = (xj <= x0 and wet[0] == 0.0) or (xj >= x1 and wet[1] == 0.0)
+        else:
+            ok = xj > x0 and xj < x1
+        dist = y0 - yj if face == 2 else yj - y1
+    gx, gy = _mirror_point(face, xj, yj, x0, x1, y0, y1)
+    return ok, dist, gx, gy
 
 
 @nb.njit(cache=True)
@@ -617,14 +619,8 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
                 farea[face, m] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
                 fh[face, m] = h[i]
                 reach_of[face] = max(reach_of[face], kappa * h[i])
-                if face == 0:
-                    off = x0 - fx[face, m]
-                elif face == 1:
-                    off = fx[face, m] - x1
-                elif face == 2:
-                    off = y0 - fy[face, m]
-                else:
-                    off = fy[face, m] - y1
+                _, off, _, _ = _source_image(face, fx[face, m], fy[face, m], x0, x1, y0, y1,
+                                             wet, j >= n)
                 band_of[face] = max(band_of[face], off + kappa * h[i])
         for face in range(4):
             for m in range(counts[face]):

@@ -511,7 +511,9 @@ from tews.validation.enet_grilli import check_enet_grilli  # noqa: E402  (its ow
 # The dam break at half the paper's spacing (10,681 particles, about 15 s here). At the
 # paper's 0.01 m the peak comes 0.054 s after the lab's impact peak; at 0.005 m it is within
 # 0.05 s. Since the structures' mirror images (session 12): 0.01 m 0.45 s / 32.8 N /
-# 16.8 %, 0.005 m 0.44 s / 32.1 N / 16.3 %. Measured in session 10 (dense output, before the
+# 16.8 %, 0.005 m 0.44 s / 32.1 N / 16.3 %; since session 13's fitted lattice, full column
+# mass and presence weights (figures of session 14): 0.01 m 0.45 s / 34.2 N / 17.4 %,
+# 0.005 m 0.43 s / 31.6 N / 18.3 %. Measured in session 10 (dense output, before the
 # images), equal volumes, Johnson 1.18, peak time
 # on the lab clock (data 0.396 s) / peak (data 33.1 N) / force RMS: 0.01 m 0.45 s / 38.1 N /
 # 20.0 %; 0.007 m 0.45 / 36.7 / 20.6; 0.006 m 0.42 / 38.6 / 18.8; 0.005 m 0.43 / 33.5 / 19.8;
