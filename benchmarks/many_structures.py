@@ -1,6 +1,7 @@
 """The cost of structures as their number grows: a 5 m x 5 m basin of still water (0.3 m deep,
 spacing 0.025 m: about 40,000 columns, Johnson 1.3, fixed dt 4 ms) with 0, 1, 16 and 100 boxes
-of 0.1 m on a 0.45 m grid (a harbour's buildings), one solver thread. Prints (and writes)
+of 0.1 m on a 0.45 m grid (a harbour's buildings), one solver thread (``--threads``: more).
+Prints (and writes)
 the loop's wall time per step, the median of ``--repeat`` runs, with the images the boxes add
 and the ratio to the basin without boxes.
 
@@ -15,7 +16,10 @@ Measured on the development machine (2 shared cores, AMD EPYC, load < 1), before
 the box grid of tews.boundaries.structures (every particle tested against every box, and
 every box's boundary particles, before): 100 boxes 81 -> 36-40 ms a step against 28-31 ms
 without boxes (1.26-1.38x); 16 boxes 35 -> 31 ms. Harbour: 12.3 s, 523 steps without the
-buildings, 32.8 s, 783 steps, 4,194 structure reflections with them.
+buildings, 32.8 s, 783 steps, 4,194 structure reflections with them. On two threads
+(session 15, after the boxes' images in parallel and the guard in chunks): 100 boxes 20.4
+against 15.6 ms a step (1.31x; 23.6 ms, about 1.5x, before); harbour 6.8 s without the
+buildings, 19.1 s with them (21.2 s before).
 """
 from __future__ import annotations
 
@@ -68,12 +72,13 @@ def main(argv=None) -> int:
     ap.add_argument("--boxes", type=int, nargs="+", default=[0, 1, 16, 100])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--harbour", action="store_true", help="also the flowing harbour scene")
+    ap.add_argument("--threads", type=int, default=1, help="solver threads (default 1)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
 
     import numba
 
-    numba.set_num_threads(1)
+    numba.set_num_threads(args.threads)
     import warnings
 
     from tews import simulation2d as s2
@@ -98,8 +103,9 @@ def main(argv=None) -> int:
         print(rows[-1], flush=True)
     base = rows[0]["ms_per_step"] if rows and rows[0]["boxes"] == 0 else None
     load = os.getloadavg()[0]
+    threads = "one thread" if args.threads == 1 else f"{args.threads} threads"
     head = (f"# Many structures ({time.strftime('%Y-%m-%d')}, {platform.node()}, "
-            f"{os.cpu_count()} cores, load {load:.2f}, one thread, median of {args.repeat})")
+            f"{os.cpu_count()} cores, load {load:.2f}, {threads}, median of {args.repeat})")
     lines = [head, "", "| boxes | particles | structure images | ms / step | vs no boxes |",
              "|---:|---:|---:|---:|---:|"]
     for r in rows:
@@ -128,8 +134,9 @@ def main(argv=None) -> int:
     print(text)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "many_structures.md").write_text(text)
-        (args.out / "many_structures.json").write_text(json.dumps(rows, indent=1))
+        stem = "many_structures" + ("" if args.threads == 1 else f"-{args.threads}-threads")
+        (args.out / f"{stem}.md").write_text(text)
+        (args.out / f"{stem}.json").write_text(json.dumps(rows, indent=1))
     return 0
 
 

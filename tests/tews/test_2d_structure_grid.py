@@ -126,17 +126,21 @@ def test_the_guard_sees_each_box_own_boundary_particles():
 
 
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 12))
-def test_each_box_images_are_its_own_whatever_the_other_boxes(seed, count):
+@given(seed=st.integers(0, 2**31 - 1), count=st.integers(2, 12),
+       n=st.sampled_from([1500, 16000]))
+def test_each_box_images_are_its_own_whatever_the_other_boxes(seed, count, n):
     """The images of boxes built together (through the grid's near lists) are those of each
     box built alone, box after box: same points, parents, weights, and codes but for the box's
-    tag (its index + 1 in the high bits)."""
-    from tews.boundaries.structures import BOX_CODE_SHIFT, add_structure_images
+    tag (its index + 1 in the high bits). With 16,000 points the boxes are imaged in parallel
+    (from PARALLEL_IMAGES points near them), and on one thread and two alike."""
+    import numba
+
+    from tews.boundaries.structures import (BOX_CODE_SHIFT, IMAGE_MARGIN, PARALLEL_IMAGES,
+                                            add_structure_images)
 
     rng = np.random.default_rng(seed)
     boxes = _boxes(rng, count, span=3.0)
     boxes[:, 4] = 0.025  # the blending length: half a spacing of 0.05 m
-    n = 1500
     x = rng.uniform(0.0, 4.0, n)
     y = rng.uniform(0.0, 4.0, n)
     h = rng.uniform(0.04, 0.08, n)
@@ -153,7 +157,17 @@ def test_each_box_images_are_its_own_whatever_the_other_boxes(seed, count):
         assert k <= cap
         return tx[n:k], ty[n:k], tsrc[n:k], tcode[n:k], tw[n:k]
 
+    start, _ = points_near_boxes(boxes, IMAGE_MARGIN * 2.0 * h.max(), x, y, n, x, y, n)
+    if n == 16000 and count >= 10:
+        assert start[-1] >= PARALLEL_IMAGES  # the parallel path (few small boxes: serial)
     together = build(boxes)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one_thread = build(boxes)
+    finally:
+        numba.set_num_threads(threads)
+    assert all(np.array_equal(a, b) for a, b in zip(together, one_thread))
     alone = [build(boxes[s:s + 1]) for s in range(count)]
     for field in range(3):
         assert np.array_equal(together[field], np.concatenate([a[field] for a in alone]))
@@ -163,3 +177,54 @@ def test_each_box_images_are_its_own_whatever_the_other_boxes(seed, count):
     tags = np.concatenate([np.full(a[3].size, s + 1) for s, a in enumerate(alone)])
     assert np.array_equal(together[3] >> BOX_CODE_SHIFT, tags)
     assert together[0].size > 0
+
+
+def test_the_guard_in_chunks_is_the_serial_guard():
+    """From PARALLEL_LOOPS particles up the guard runs in chunks in parallel: each particle's
+    push is the serial loop's, bitwise, and each box's force its sum in chunk order (within
+    round-off of the serial order, and the same on one thread and two)."""
+    import numba
+
+    from tews.boundaries.structures import _repulsion_range, box_grid, pack_structures
+    from tews.core.cells import PARALLEL_LOOPS
+    from tews.scenario import load_scenario
+
+    boxes = [{"name": f"b{i}", "x": [0.5 + 0.6 * i, 0.8 + 0.6 * i], "y": [0.4, 0.7]}
+             for i in range(5)]
+    sc = load_scenario({"name": "guard", "dim": 2, "domain": {"x": [0, 4], "y": [0, 1.1]},
+                        "bed": {"kind": "flat"}, "water": {"level": 0.2}, "structures": boxes,
+                        "numerics": {"spacing": 0.05}, "duration": 0.1})
+    bx, bp = pack_structures(sc, 0.05)
+    rng = np.random.default_rng(3)
+    n = PARALLEL_LOOPS + 5000
+    x = rng.uniform(0.3, 3.4, n)
+    y = rng.uniform(0.2, 0.9, n)
+    u = rng.normal(0.0, 2.0, n)
+    v = rng.normal(0.0, 2.0, n)
+    h = rng.uniform(0.03, 0.08, n)
+    vol = np.full(n, 0.05 * 0.05 * 0.2)
+    ax0, ay0 = rng.normal(size=n), rng.normal(size=n)
+
+    def guard():
+        ax, ay, force = ax0.copy(), ay0.copy(), np.zeros((len(boxes), 2))
+        add_structure_repulsion(bx, bp, 1000.0, x, y, u, v, h, vol, n, ax, ay, force)
+        return ax, ay, force
+
+    first = np.zeros(len(boxes) + 1, dtype=np.int64)
+    np.add.at(first, bp[:, BP_S].astype(np.int64) + 1, 1)
+    first = np.cumsum(first)
+    meta, cstart, members = box_grid(bx, 2.0 * h.max())
+    ax_s, ay_s, force_s = ax0.copy(), ay0.copy(), np.zeros((len(boxes), 2))
+    _repulsion_range(bx, bp, first, meta, cstart, members, 1000.0, x, y, u, v, h, vol, 0, n,
+                     ax_s, ay_s, force_s)
+    ax, ay, force = guard()
+    assert np.abs(ax - ax0).max() > 0.0 and np.all(np.abs(force) > 0.0)
+    assert np.array_equal(ax, ax_s) and np.array_equal(ay, ay_s)
+    assert np.allclose(force, force_s, rtol=1e-12, atol=0.0)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = guard()
+    finally:
+        numba.set_num_threads(threads)
+    assert all(np.array_equal(a, b) for a, b in zip((ax, ay, force), one))

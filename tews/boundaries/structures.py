@@ -97,6 +97,7 @@ import numba as nb
 import numpy as np
 
 from tews.boundaries.walls import _put_image
+from tews.core.cells import PARALLEL_LOOPS, STEP_CHUNKS, chunk_span
 from tews.core.kernels import kernel_w
 
 BETA = 1.0
@@ -303,9 +304,11 @@ def add_structure_repulsion(boxes, bp, rho, x, y, u, v, h, vol, n, ax, ay,
     boxes of its cell in box_grid, in order), and against its boundary particles within
     2 h_i (box test); in a corner quadrant (outside both edges meeting at a corner) the
     corner's guard acts too (``_corner_guard``). The force is the sum of the reactions
-    -m_i a_i in particle order. Serial: the loop is a grid lookup for nearly every particle
-    (~30 us at 2,673 particles), cheaper than waking a second thread (~170 us measured when
-    it was a parallel loop).
+    -m_i a_i in particle order; from PARALLEL_LOOPS particles up the particles go in
+    STEP_CHUNKS chunks in parallel, each chunk's reactions summed in chunk order (the same
+    force on any number of threads; 100 boxes in 40,000 columns: 1.2 ms on one thread). Serial
+    below: the loop is a grid lookup for nearly every particle (~30 us at 2,673 particles),
+    cheaper than waking a second thread (~170 us measured when it was a parallel loop).
     """
     ns = boxes.shape[0]
     # the rows of box s are first[s] .. first[s + 1] (pack_structures lays them box by box):
@@ -320,9 +323,37 @@ def add_structure_repulsion(boxes, bp, rho, x, y, u, v, h, vol, n, ax, ay,
     for i in range(n):
         h_top = max(h_top, h[i])
     meta, cstart, members = box_grid(boxes, 2.0 * h_top)
-    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
     force[:ns] = 0.0
-    for i in range(n):
+    if n >= PARALLEL_LOOPS:
+        # per chunk, summed in chunk order: the same force on any number of threads
+        partial = np.zeros((STEP_CHUNKS, ns, 2))
+        _repulsion_chunks(boxes, bp, first, meta, cstart, members, rho, x, y, u, v, h, vol,
+                          n, ax, ay, partial)
+        for c in range(STEP_CHUNKS):
+            for s in range(ns):
+                force[s, 0] += partial[c, s, 0]
+                force[s, 1] += partial[c, s, 1]
+    else:
+        _repulsion_range(boxes, bp, first, meta, cstart, members, rho, x, y, u, v, h, vol, 0,
+                         n, ax, ay, force)
+
+
+@nb.njit(cache=True, parallel=True)
+def _repulsion_chunks(boxes, bp, first, meta, cstart, members, rho, x, y, u, v, h, vol, n, ax,
+                      ay, partial):
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, n, STEP_CHUNKS)
+        _repulsion_range(boxes, bp, first, meta, cstart, members, rho, x, y, u, v, h, vol, lo,
+                         hi, ax, ay, partial[c])
+
+
+@nb.njit(cache=True)
+def _repulsion_range(boxes, bp, first, meta, cstart, members, rho, x, y, u, v, h, vol, i_lo,
+                     i_hi, ax, ay, force):
+    """add_structure_repulsion over particles i_lo .. i_hi - 1, its reactions added into
+    force."""
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
+    for i in range(i_lo, i_hi):
         xi = x[i]
         yi = y[i]
         c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, xi, yi)
@@ -365,6 +396,9 @@ IMAGE_BLEND_SPACINGS = 0.5
 # a face's presence (add_structure_images): full from a Shepard sum of 1/2 (the water's edge)
 PRESENCE_HALF = 0.5
 PRESENCE_SKIP = 1e-9  # a face's softmin term below this (relative) needs no presence
+# boxes are imaged in parallel from this many points near them (add_structure_images): 362
+# near the dam break's one column, about 10,000 near the harbour's 30 buildings
+PARALLEL_IMAGES = 2_000
 
 
 @nb.njit(cache=True, inline="always")
@@ -483,6 +517,126 @@ def _presence(kind, kappa, face, px, py, x0, x1, y0, y1, count, fx, fy, farea, f
 
 
 @nb.njit(cache=True)
+def _box_images(s, boxes, x, y, h, vol, depth, n, kind, kappa, bounds, tx, ty, tsrc, tcode,
+                near_start, near_all, out_x, out_y, out_src, out_code, out_w, base):
+    """Box s's images (add_structure_images) into out_* from slot ``base``; returns how many.
+    At most four per point near the box (one per face)."""
+    x0, x1, y0, y1, eps = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3], boxes[s, 4]
+    h_near = 0.0
+    for m in range(near_start[s], near_start[s + 1]):
+        i = near_all[m]
+        if i >= n:
+            break  # the walls' images follow the reals
+        r = IMAGE_MARGIN * kappa * h[i]
+        if x[i] > x0 - r and x[i] < x1 + r and y[i] > y0 - r and y[i] < y1 + r:
+            h_near = max(h_near, h[i])
+    tag = (s + 1) << BOX_CODE_SHIFT
+    tol = 1e-9 * (bounds[1] - bounds[0] + bounds[3] - bounds[2])
+    wet = np.array([1.0 if x0 > bounds[0] + tol else 0.0,
+                    1.0 if x1 < bounds[1] - tol else 0.0,
+                    1.0 if y0 > bounds[2] + tol else 0.0,
+                    1.0 if y1 < bounds[3] - tol else 0.0])
+    made = 0
+    # the sources beside each face (reals, then the walls' images beyond a side the box
+    # stands against): the points near the box first, then counted and listed per face
+    near = np.empty(near_start[s + 1] - near_start[s], dtype=np.int64)
+    n_near = 0
+    for m in range(near_start[s], near_start[s + 1]):
+        j = near_all[m]
+        i = j if j < n else tsrc[j]
+        xj = x[j] if j < n else tx[j]
+        yj = y[j] if j < n else ty[j]
+        reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
+        if xj > x0 - reach and xj < x1 + reach and yj > y0 - reach and yj < y1 + reach:
+            near[n_near] = j
+            n_near += 1
+    counts = np.zeros(4, dtype=np.int64)
+    src = np.empty((4, 1), dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            src = np.empty((4, max(counts.max(), 1)), dtype=np.int64)
+            counts[:] = 0
+        for m in range(n_near):
+            j = near[m]
+            i = j if j < n else tsrc[j]
+            xj = x[j] if j < n else tx[j]
+            yj = y[j] if j < n else ty[j]
+            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
+            for face in range(4):
+                if wet[face] == 0.0:
+                    continue
+                ok, dist, _, _ = _source_image(face, xj, yj, x0, x1, y0, y1, wet, j >= n)
+                width = x1 - x0 if face < 2 else y1 - y0
+                if ok and dist > 0.0 and dist < min(reach, width):
+                    if sweep == 1:
+                        src[face, counts[face]] = j
+                    counts[face] += 1
+    # each face's sources in order along it (a presence sums a window of them: a long
+    # breakwater has thousands), with their positions, plan areas V / d and smoothing
+    # lengths, and the face's largest reach
+    width_src = src.shape[1]
+    fx = np.empty((4, width_src))
+    fy = np.empty((4, width_src))
+    farea = np.empty((4, width_src))
+    fh = np.empty((4, width_src))
+    along = np.empty(width_src)
+    reach_of = np.zeros(4)
+    band_of = np.zeros(4)  # the sources' largest distance from the face plus support
+    for face in range(4):
+        c = counts[face]
+        for m in range(c):
+            j = src[face, m]
+            if face < 2:
+                along[m] = y[j] if j < n else ty[j]
+            else:
+                along[m] = x[j] if j < n else tx[j]
+        order = np.argsort(along[:c])
+        src[face, :c] = src[face, :c][order]
+        for m in range(c):
+            j = src[face, m]
+            i = j if j < n else tsrc[j]
+            fx[face, m] = x[j] if j < n else tx[j]
+            fy[face, m] = y[j] if j < n else ty[j]
+            farea[face, m] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
+            fh[face, m] = h[i]
+            reach_of[face] = max(reach_of[face], kappa * h[i])
+            _, off, _, _ = _source_image(face, fx[face, m], fy[face, m], x0, x1, y0, y1,
+                                         wet, j >= n)
+            band_of[face] = max(band_of[face], off + kappa * h[i])
+    for face in range(4):
+        for m in range(counts[face]):
+            j = src[face, m]
+            i = j if j < n else tsrc[j]
+            _, _, gx, gy = _source_image(face, fx[face, m], fy[face, m], x0, x1, y0, y1,
+                                         wet, j >= n)
+            w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
+            if w < 1.0 - PRESENCE_SKIP:  # another face's family competes here
+                w = _weight_with_presence(kind, kappa, gx, gy, x0, x1, y0, y1, face, eps,
+                                          wet, counts, fx, fy, farea, fh, reach_of,
+                                          band_of)
+            if w < IMAGE_MIN_WEIGHT:
+                continue
+            # the box's mirror composed with the source's own (a wall's image): the axis
+            # and velocity bits toggle
+            own = 0 if j < n else tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)
+            code = tag | (own ^ (5 if face < 2 else 10))
+            out_w[base + made] = w
+            _put_image(i, gx, gy, code, base + made, out_x, out_y, out_src, out_code)
+            made += 1
+    return made
+
+
+@nb.njit(cache=True, parallel=True)
+def _images_of_boxes(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, tx, ty, tsrc, tcode,
+                     near_start, near_all, out_x, out_y, out_src, out_code, out_w, base, made):
+    """``_box_images`` of every box, the boxes in parallel (each into its own scratch)."""
+    for s in nb.prange(boxes.shape[0]):
+        made[s] = _box_images(s, boxes, x, y, h, vol, depth, n, kind, kappa, bounds, tx, ty,
+                              tsrc, tcode, near_start, near_all, out_x, out_y, out_src,
+                              out_code, out_w, base[s])
+
+
+@nb.njit(cache=True)
 def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, tx, ty, tsrc,
                          tcode, tw):
     """Append each box's mirror images of the water near it to tx, ty, tsrc, tcode (and their
@@ -529,7 +683,10 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
     (e_g < PRESENCE_SKIP e_f), so boxes thick against eps cost nothing more.
 
     Each box looks only at the points near it (points_near_boxes: one lookup in the box grid
-    per point), so many boxes cost as the water beside them.
+    per point), so many boxes cost as the water beside them. Boxes are imaged in parallel
+    (``_box_images``, from PARALLEL_IMAGES points near them) into scratch and copied in box
+    order: the same images in the same slots on any number of threads (100 buildings in a
+    basin of 40,000 columns: 4.3 ms an image build on one thread).
     """
 
     cap = tx.shape[0]
@@ -540,110 +697,37 @@ def add_structure_images(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, k, 
     # every point within any reach below of a box (a reach is at most IMAGE_MARGIN kappa h_top)
     near_start, near_all = points_near_boxes(boxes, IMAGE_MARGIN * kappa * h_top, x, y, n,
                                              tx, ty, n_walls)
-    for s in range(boxes.shape[0]):
-        x0, x1, y0, y1, eps = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3], boxes[s, 4]
-        h_near = 0.0
-        for m in range(near_start[s], near_start[s + 1]):
-            i = near_all[m]
-            if i >= n:
-                break  # the walls' images follow the reals
-            r = IMAGE_MARGIN * kappa * h[i]
-            if x[i] > x0 - r and x[i] < x1 + r and y[i] > y0 - r and y[i] < y1 + r:
-                h_near = max(h_near, h[i])
-        tag = (s + 1) << BOX_CODE_SHIFT
-        tol = 1e-9 * (bounds[1] - bounds[0] + bounds[3] - bounds[2])
-        wet = np.array([1.0 if x0 > bounds[0] + tol else 0.0,
-                        1.0 if x1 < bounds[1] - tol else 0.0,
-                        1.0 if y0 > bounds[2] + tol else 0.0,
-                        1.0 if y1 < bounds[3] - tol else 0.0])
-        # the sources beside each face (reals, then the walls' images beyond a side the box
-        # stands against): the points near the box first, then counted and listed per face
-        near = np.empty(near_start[s + 1] - near_start[s], dtype=np.int64)
-        n_near = 0
-        for m in range(near_start[s], near_start[s + 1]):
-            j = near_all[m]
-            i = j if j < n else tsrc[j]
-            xj = x[j] if j < n else tx[j]
-            yj = y[j] if j < n else ty[j]
-            reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
-            if xj > x0 - reach and xj < x1 + reach and yj > y0 - reach and yj < y1 + reach:
-                near[n_near] = j
-                n_near += 1
-        counts = np.zeros(4, dtype=np.int64)
-        src = np.empty((4, 1), dtype=np.int64)
-        for sweep in range(2):
-            if sweep == 1:
-                src = np.empty((4, max(counts.max(), 1)), dtype=np.int64)
-                counts[:] = 0
-            for m in range(n_near):
-                j = near[m]
-                i = j if j < n else tsrc[j]
-                xj = x[j] if j < n else tx[j]
-                yj = y[j] if j < n else ty[j]
-                reach = IMAGE_MARGIN * kappa * max(h[i], h_near)
-                for face in range(4):
-                    if wet[face] == 0.0:
-                        continue
-                    ok, dist, _, _ = _source_image(face, xj, yj, x0, x1, y0, y1, wet, j >= n)
-                    width = x1 - x0 if face < 2 else y1 - y0
-                    if ok and dist > 0.0 and dist < min(reach, width):
-                        if sweep == 1:
-                            src[face, counts[face]] = j
-                        counts[face] += 1
-        # each face's sources in order along it (a presence sums a window of them: a long
-        # breakwater has thousands), with their positions, plan areas V / d and smoothing
-        # lengths, and the face's largest reach
-        width_src = src.shape[1]
-        fx = np.empty((4, width_src))
-        fy = np.empty((4, width_src))
-        farea = np.empty((4, width_src))
-        fh = np.empty((4, width_src))
-        along = np.empty(width_src)
-        reach_of = np.zeros(4)
-        band_of = np.zeros(4)  # the sources' largest distance from the face plus support
-        for face in range(4):
-            c = counts[face]
-            for m in range(c):
-                j = src[face, m]
-                if face < 2:
-                    along[m] = y[j] if j < n else ty[j]
-                else:
-                    along[m] = x[j] if j < n else tx[j]
-            order = np.argsort(along[:c])
-            src[face, :c] = src[face, :c][order]
-            for m in range(c):
-                j = src[face, m]
-                i = j if j < n else tsrc[j]
-                fx[face, m] = x[j] if j < n else tx[j]
-                fy[face, m] = y[j] if j < n else ty[j]
-                farea[face, m] = vol[i] / depth[i] if depth[i] > 0.0 else 0.0
-                fh[face, m] = h[i]
-                reach_of[face] = max(reach_of[face], kappa * h[i])
-                _, off, _, _ = _source_image(face, fx[face, m], fy[face, m], x0, x1, y0, y1,
-                                             wet, j >= n)
-                band_of[face] = max(band_of[face], off + kappa * h[i])
-        for face in range(4):
-            for m in range(counts[face]):
-                j = src[face, m]
-                i = j if j < n else tsrc[j]
-                _, _, gx, gy = _source_image(face, fx[face, m], fy[face, m], x0, x1, y0, y1,
-                                             wet, j >= n)
-                w = _face_weight(gx, gy, x0, x1, y0, y1, face, eps, wet)
-                if w < 1.0 - PRESENCE_SKIP:  # another face's family competes here
-                    w = _weight_with_presence(kind, kappa, gx, gy, x0, x1, y0, y1, face, eps,
-                                              wet, counts, fx, fy, farea, fh, reach_of,
-                                              band_of)
-                if w < IMAGE_MIN_WEIGHT:
-                    continue
-                # the box's mirror composed with the source's own (a wall's image): the axis
-                # and velocity bits toggle
-                own = 0 if j < n else tcode[j] & ((1 << BOX_CODE_SHIFT) - 1)
-                code = tag | (own ^ (5 if face < 2 else 10))
-                if k < cap:
-                    tw[k] = w
-                    k = _put_image(i, gx, gy, code, k, tx, ty, tsrc, tcode)
-                else:
-                    k += 1
+    count = boxes.shape[0]
+    # each box writes its own stretch of scratch (at most four images per point near it), so
+    # the boxes can be imaged in parallel; they are then copied in box order: the same
+    # images in the same slots on any number of threads
+    base = np.empty(count + 1, dtype=np.int64)
+    base[0] = 0
+    for s in range(count):
+        base[s + 1] = base[s] + 4 * (near_start[s + 1] - near_start[s])
+    out_x = np.empty(base[count])
+    out_y = np.empty(base[count])
+    out_w = np.empty(base[count])
+    out_src = np.empty(base[count], dtype=np.int64)
+    out_code = np.empty(base[count], dtype=np.int64)
+    made = np.zeros(count, dtype=np.int64)
+    if count > 1 and near_start[count] >= PARALLEL_IMAGES:
+        _images_of_boxes(boxes, x, y, h, vol, depth, n, kind, kappa, bounds, tx, ty, tsrc,
+                         tcode, near_start, near_all, out_x, out_y, out_src, out_code, out_w,
+                         base, made)
+    else:
+        for s in range(count):
+            made[s] = _box_images(s, boxes, x, y, h, vol, depth, n, kind, kappa, bounds, tx,
+                                  ty, tsrc, tcode, near_start, near_all, out_x, out_y, out_src,
+                                  out_code, out_w, base[s])
+    for s in range(count):
+        for m in range(base[s], base[s] + made[s]):
+            if k < cap:
+                tw[k] = out_w[m]
+                k = _put_image(out_src[m], out_x[m], out_y[m], out_code[m], k, tx, ty, tsrc,
+                               tcode)
+            else:
+                k += 1
     return k
 
 
