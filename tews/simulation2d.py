@@ -58,6 +58,7 @@ import numpy as np
 import xarray as xr
 
 import tews
+from tews.boundaries.structure_bed import box_bed_nodes, box_bed_rise_2d
 from tews.boundaries.structures import pack_structures
 from tews.core import integrator2d as ig
 from tews.core.bed import smoothed_bed
@@ -100,6 +101,7 @@ class Run2D:
     slide_buf: np.ndarray
     boxes: np.ndarray
     bp: np.ndarray
+    box_bed: np.ndarray  # the bed mirrored into the boxes (structure_bed.box_bed_nodes; empty)
     ext_f: np.ndarray
     ext_i: np.ndarray
     stats: np.ndarray
@@ -185,12 +187,24 @@ def build_run_2d(scenario: Scenario) -> Run2D:
         boxes, bp = pack_structures(scenario, spacing)
     else:
         boxes, bp = np.zeros((0, 5)), np.zeros((0, 6))
+    box_bed = np.zeros(0)
+    if scenario.structures and flags[ig.F_BED] != ig.BED_FLAT:
+        def point_bed(px, py):
+            px = np.ascontiguousarray(px, dtype=np.float64).ravel()
+            py = np.ascontiguousarray(py, dtype=np.float64).ravel()
+            z, scratch_x, scratch_y = np.empty(px.size), np.empty(px.size), np.empty(px.size)
+            bed_fields_2d(bed[0], bed[1], bed[2], bed[3], bed[4], bed[5], px, py, px.size, z,
+                          scratch_x, scratch_y, 0.0, True)
+            return z
+
+        box_bed = box_bed_nodes(boxes, (*scenario.domain.x, *scenario.domain.y),
+                                flags[ig.F_WALL_XLO:ig.F_WALL_YHI + 1] == 1, point_bed, h0)
     ns = boxes.shape[0]
     cap = int(1.6 * n) + 64
     stats = np.zeros(ig.N_STATS)
     stats[ig.S_MIN_DEPTH] = np.inf
     return Run2D(scenario, state, ids, n, config, flags, bed, slides, slides_y, slide_nodes,
-                 mt, ms, slide_buf, boxes, bp,
+                 mt, ms, slide_buf, boxes, bp, box_bed,
                  np.zeros((ig.N_EXT_F, cap)), np.zeros((ig.N_EXT_I, cap), dtype=np.int64),
                  stats, np.zeros((max(ns, 1), 2)), np.zeros((max(ns, 1), 2)),
                  transect_lines(scenario), np.zeros(n, dtype=np.int64),
@@ -309,7 +323,7 @@ def _args(run: Run2D):
     kind, bx, bz, gx, gy, gz, moments, levels, coef = run.bed
     return (run.config, run.flags, kind, bx, bz, gx, gy, gz, moments, levels, coef, run.slides,
             run.slides_y, run.slide_nodes, run.motion_t, run.motion_s, run.slide_buf,
-            run.boxes, run.bp)
+            run.boxes, run.bp, run.box_bed)
 
 
 def _fail(run: Run2D, status: int, bad: int):
@@ -544,6 +558,9 @@ def column_bed(run: Run2D) -> np.ndarray:
                      np.empty(0), np.empty(0), run.bed[6], 3.0 if run.kernel_id == 0 else 2.0)
     else:
         return bed_at_points(run, s[ig.X, :n], s[ig.Y, :n])
+    if run.box_bed.shape[0]:  # the bed mirrored into the boxes, smoothed as the step feels it
+        box_bed_rise_2d(run.kernel_id, run.box_bed, s[ig.X, :n].copy(),
+                        s[ig.Y, :n].copy(), s[ig.H, :n].copy(), n, zb)
     if run.slides.shape[0]:  # slides: their point rise, as bed_at_points adds it
         _update_slide_buf(run)
         add_slide_rises_2d(run.slide_buf, run.slides_y, s[ig.X, :n].copy(),

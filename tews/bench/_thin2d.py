@@ -25,7 +25,7 @@ GROW = ig.GROW
 @nb.njit
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                   bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
-                  motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+                  motion_s, slide_buf, boxes, bp, box_bed, t, ext_f, ext_i, stats, force):
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = ig.sort_and_solve(state, n, config, flags,
                                                                      ext_f, ext_i, stats, boxes)
@@ -37,7 +37,8 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     ay = state[AY]
     ig.bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y,
                             grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
-                            slide_nodes, motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
+                            slide_nodes, motion_t, motion_s, slide_buf, t, ext_f, ext_i, total,
+                            box_bed)
     ig.pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start,
                    np.zeros((0, 2)))
     bounds = config[C_XLO:C_YHI + 1]
@@ -49,13 +50,13 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 @nb.njit
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
              bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
-             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+             motion_s, slide_buf, boxes, bp, box_bed, t, ext_f, ext_i, stats, force):
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
                                           grid_x, grid_y, grid_z, bed_moments, bed_levels,
                                           bed_coef, slides, slides_y, slide_nodes, motion_t,
-                                          motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
-                                          stats, force)
+                                          motion_s, slide_buf, boxes, bp, box_bed, t, ext_f,
+                                          ext_i, stats, force)
         if status != GROW:
             return status, bad, ext_f, ext_i
         cap = int(1.25 * need) + 64
@@ -66,9 +67,9 @@ def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, gr
 @nb.njit
 def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y,
                           grid_z, bed_moments, bed_levels, bed_coef, slides, slides_y,
-                          slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, t, t_end,
-                          ext_f, ext_i, stats, force, impulse, runup_lines, d_wet, runup_slot,
-                          runup_extremes, mode=ig.LAND, dt_next=0.0):
+                          slide_nodes, motion_t, motion_s, slide_buf, boxes, bp, box_bed, t,
+                          t_end, ext_f, ext_i, stats, force, impulse, runup_lines, d_wet,
+                          runup_slot, runup_extremes, mode=ig.LAND, dt_next=0.0):
     steps = 0
     g = config[C_G]
     eps_t = 1e-12 * max(1.0, abs(t_end))
@@ -103,8 +104,8 @@ def advance_no_structures(state, ids, n, config, flags, bed_kind, bed_x, bed_z, 
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
                                              grid_x, grid_y, grid_z, bed_moments, bed_levels,
                                              bed_coef, slides, slides_y, slide_nodes,
-                                             motion_t, motion_s, slide_buf, boxes, bp, t,
-                                             ext_f, ext_i, stats, force)
+                                             motion_t, motion_s, slide_buf, boxes, bp, box_bed,
+                                             t, ext_f, ext_i, stats, force)
         if status != 0:
             return t, n, steps, status, bad, ext_f, ext_i, next_dt
         for s in range(ns):

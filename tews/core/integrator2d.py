@@ -34,6 +34,7 @@ import numpy as np
 
 from tews.boundaries.structures import (add_structure_images, add_structure_repulsion,
                                          reflect_from_structures)
+from tews.boundaries.structure_bed import add_box_bed_2d
 from tews.boundaries.walls import build_images, image_signs, wall_guard
 from tews.core.bed import smoothed_bed
 from tews.core.bed2d import bed_fields_2d
@@ -359,13 +360,18 @@ def pressure_weights(state, n, dzdh, ext_f, ext_i, total):
 @nb.njit(cache=True)
 def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                          bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
-                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total):
+                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total, box_bed):
     """Step 5's bed part: state[AX/AY] = the bed's and the slides' accelerations (their
-    kernel-smoothed rises, tews.sources.landslide2d), and the pressure weights they imply."""
+    kernel-smoothed rises, tews.sources.landslide2d), with the bed mirrored into the
+    structures (``box_bed``, its node weights: tews.boundaries.structure_bed; none over a flat
+    bed), and the pressure weights they imply."""
     weighted = uses_pressure_weights(flags)
     dzdh = np.zeros(n if weighted else 0)
     bed_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                bed_moments, bed_levels, bed_coef, dzdh)
+    if box_bed.shape[0] > 0:
+        add_box_bed_2d(flags[F_KERNEL], box_bed, state[X], state[Y], state[H], n, state[AX],
+                       state[AY], dzdh, g)
     if flags[F_SLIDES] == 1:
         slide_state(slides, motion_t, motion_s, bed_x, bed_z, t, slide_buf)
         add_smoothed_slides_2d(flags[F_KERNEL], slide_buf, slides_y, slide_nodes, state[X],
@@ -377,7 +383,7 @@ def bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, gri
 @nb.njit(cache=True)
 def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                   bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
-                  motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+                  motion_s, slide_buf, boxes, bp, box_bed, t, ext_f, ext_i, stats, force):
     """Depth solve and accelerations at the current positions: (status, particle, need)."""
     g = config[C_G]
     status, bad, total, meta, nx, ny, cell_start = sort_and_solve(state, n, config, flags,
@@ -390,7 +396,7 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
     ay = state[AY]
     bed_and_slide_forces(state, n, flags, g, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                          bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes,
-                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total)
+                         motion_t, motion_s, slide_buf, t, ext_f, ext_i, total, box_bed)
     box_push = np.zeros((force.shape[0], 2))
     pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_start, box_push)
     bounds = config[C_XLO:C_YHI + 1]
@@ -409,14 +415,14 @@ def accelerations(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_
 @nb.njit(cache=True)
 def evaluate(state, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
              bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
-             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i, stats, force):
+             motion_s, slide_buf, boxes, bp, box_bed, t, ext_f, ext_i, stats, force):
     """``accelerations``, growing the extended arrays as needed: (status, bad, ext_f, ext_i)."""
     while True:
         status, bad, need = accelerations(state, n, config, flags, bed_kind, bed_x, bed_z,
                                           grid_x, grid_y, grid_z, bed_moments, bed_levels,
                                           bed_coef, slides, slides_y, slide_nodes, motion_t,
-                                          motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
-                                          stats, force)
+                                          motion_s, slide_buf, boxes, bp, box_bed, t, ext_f,
+                                          ext_i, stats, force)
         if status != GROW:
             return status, bad, ext_f, ext_i
         cap = int(1.25 * need) + 64
@@ -678,8 +684,9 @@ def close_step(state, n, dt, config, flags):
 @nb.njit(cache=True)
 def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, grid_y, grid_z,
                bed_moments, bed_levels, bed_coef, slides, slides_y, slide_nodes, motion_t,
-               motion_s, slide_buf, boxes, bp, t, t_end, ext_f, ext_i, stats, force, impulse,
-               runup_lines, d_wet, runup_slot, runup_extremes, mode=LAND, dt_next=0.0):
+               motion_s, slide_buf, boxes, bp, box_bed, t, t_end, ext_f, ext_i, stats, force,
+               impulse, runup_lines, d_wet, runup_slot, runup_extremes, mode=LAND,
+               dt_next=0.0):
     """Step from t toward t_end; state[AX/AY] must hold a(t).
 
     ``mode`` says what the step that would pass t_end does (the output stops of
@@ -743,8 +750,8 @@ def advance_2d(state, ids, n, config, flags, bed_kind, bed_x, bed_z, grid_x, gri
         status, bad, ext_f, ext_i = evaluate(state, n, config, flags, bed_kind, bed_x, bed_z,
                                              grid_x, grid_y, grid_z, bed_moments, bed_levels,
                                              bed_coef, slides, slides_y, slide_nodes, motion_t,
-                                             motion_s, slide_buf, boxes, bp, t, ext_f, ext_i,
-                                             stats, force)
+                                             motion_s, slide_buf, boxes, bp, box_bed, t, ext_f,
+                                             ext_i, stats, force)
         if status != 0:
             return t, n, steps, status, bad, ext_f, ext_i, next_dt
         for s in range(ns):
