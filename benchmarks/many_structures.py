@@ -19,7 +19,9 @@ without boxes (1.26-1.38x); 16 boxes 35 -> 31 ms. Harbour: 12.3 s, 523 steps wit
 buildings, 32.8 s, 783 steps, 4,194 structure reflections with them. On two threads
 (session 15, after the boxes' images in parallel and the guard in chunks): 100 boxes 20.4
 against 15.6 ms a step (1.31x; 23.6 ms, about 1.5x, before); harbour 6.8 s without the
-buildings, 19.1 s with them (21.2 s before).
+buildings, 19.1 s with them (21.2 s before). With the bed mirrored into the buildings (the
+beach is a slope; tews.boundaries.structure_bed): 19.3 s, 779 steps, 4,163 reflections on two
+threads, 35.6 s (14.2 s without them) on one.
 """
 from __future__ import annotations
 

@@ -22,8 +22,8 @@ the bed across its faces blended with the images' own partition of unity,
 faces on a side of the domain excluded: the same weights as the images', without the
 presence, which is 1 where water surrounds a box; a face without water has no images near
 it to balance). The difference dz = z_in - z_b is added to the bed the columns feel as a
-kernel-smoothed rise, by quadrature on a fixed grid of nodes inside each box (about
-NODES_PER_H per smoothing length, as for a slide, tews.sources.landslide2d):
+kernel-smoothed rise, by quadrature on a fixed grid of nodes inside each box (NODES_PER_H per
+smoothing length, as a slide has, tews.sources.landslide2d):
 
     zbar(x, h) += sum_q w_q W(|x - x_q|, h),   w_q = dz(x_q) times the node's area,
 
@@ -41,8 +41,14 @@ import numba as nb
 import numpy as np
 
 from tews.core.kernels import kernel
-from tews.sources.landslide2d import NODES_PER_H
 
+# nodes per smoothing length (the slides' 4, tews.sources.landslide2d, is not needed: dz is
+# smooth, and its kernel sum is what the images balance). Measured, still water round a pier
+# on a beach (tests/tews/test_2d_structure_bed.py, 1 s) and in a bay (2 s): the largest speed
+# near the pier 0.00564 / 0.0115 m/s at 4 nodes per h, 0.00564 / 0.0114 at 2, 0.0057 / 0.0112
+# at 1; the harbour of benchmarks/many_structures.py: 8.3 ms an evaluation at 4 (one thread,
+# 17 % of it), a quarter of the nodes at 2
+NODES_PER_H = 2.0
 # the packed array: [blocks, then per block x_lo, x_hi, y_lo, y_hi, nx, ny, dx, dy, first node
 # (from the weights' start), then the weights]: one flat array, so the step takes one more
 BLOCK = 9  # argument and the boxes keep their rows (tews.boundaries.structures)
