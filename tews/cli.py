@@ -130,6 +130,13 @@ def summarize(ds, path=None) -> dict:
         "min_depth_m": a.get("min_depth_m"),
         "effects_ran": a.get("effects_ran", ""),
     }
+    if a.get("settle_steps"):  # the still water's settle before t = 0 (not in wall_time_s)
+        out["settle"] = {"steps": int(a["settle_steps"]),
+                         "time_s": round(float(a.get("settle_time_s", 0.0)), 3),
+                         "converged": bool(a.get("settle_converged", 1)),
+                         "kept": bool(a.get("settle_kept", 1)),
+                         "final_speed_m_s": _finite(a.get("settle_final_speed_m_s", 0.0)),
+                         "failure": str(a.get("settle_failure", ""))}
     if "lattice_stable" in a:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(a["lattice_stable"])
     if "max_runup" in ds and ds["max_runup"].ndim == 0:  # 1D: one shoreline
@@ -180,6 +187,17 @@ def format_summary(s: dict) -> str:
              f"{s['wall_time_s']:.3f} s wall (+{s['compile_time_s']:.2f} s compile/cache load)",
              f"  mass error {s['mass_relative_error']:.2e}, energy change {s['energy_relative_change']:+.2e}, "
              f"effects: {s['effects_ran'] or 'none'}"]
+    st = s.get("settle")
+    if st:
+        if st["converged"]:
+            lines.append(f"  settle: still water settled in {st['steps']} steps "
+                         f"({st['time_s']:.2f} s, before t = 0)")
+        else:
+            start = "the settled state" if st["kept"] else "the laid state"
+            why = f": {st['failure']}" if st["failure"] else ""
+            lines.append(f"  settle: stopped after {st['steps']} steps ({st['time_s']:.2f} s) "
+                         f"without converging{why} (largest speed {st['final_speed_m_s']:.2g} "
+                         f"m/s); the run started from {start} (numerics.settle: false skips it)")
     if s.get("newton_failures") is not None:
         lines.append(f"  depth solve: {s['newton_failures']} Newton non-convergences, "
                      f"{s.get('h_held_count') or 0} smoothing lengths held at degenerate roots")

@@ -471,7 +471,8 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
         run.slides = slides
         run.config[[ig.C_DAMP, ig.C_FIRE, ig.C_FIRE_ALPHA, ig.C_FIRE_POS]] = 0.0
     converged = not failure and below(SETTLED_SPEED, SETTLED_ACCELERATION)
-    if failure or not below(KEEP_SPEED, KEEP_ACCELERATION):
+    kept = not (failure or not below(KEEP_SPEED, KEEP_ACCELERATION))
+    if not kept:
         # no equilibrium near (an unstable lattice, a still slide): the laid state is the
         # better start (measured on enet-grilli with the former slide force: the unfinished
         # settle's state doubled the g1 error), so go back to it and say so
@@ -490,7 +491,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
     accelerations(run)
     return {"settle_steps": int(steps), "settle_time_s": time.perf_counter() - t0,
             "settle_final_speed": speed, "settle_final_acceleration": acc,
-            "settle_converged": converged, "settle_failure": failure,
+            "settle_converged": converged, "settle_kept": kept, "settle_failure": failure,
             "settle_outflow_kg": settle_outflow(volume0, float(run.state[ig.VOL, :run.n].sum()),
                                                 run.config[ig.C_RHO])}
 
@@ -1047,6 +1048,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
         "settle_converged": int(settled.get("settle_converged", True)),
         "settle_final_speed_m_s": float(settled.get("settle_final_speed", 0.0)),
         "settle_failure": str(settled.get("settle_failure", "")),
+        "settle_kept": int(settled.get("settle_kept", True)),
         "settle_outflow_kg": float(settled.get("settle_outflow_kg", 0.0)),
         "wall_reflections": int(stats[ig.S_REFLECT]),
         "structure_reflections": int(stats[ig.S_STRUCT_REFLECT]),

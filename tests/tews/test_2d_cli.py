@@ -44,3 +44,28 @@ def test_run_2d_with_transects_summarises_each(tmp_path):
     assert peak > 0.0 and fx[k] < 0.0  # the deeper seaward face pushes the block up the slope
     assert f"structure block: peak force {peak:.4g} N at {t_peak:.3g} s" in r.stdout, r.stdout
     assert f"maxima grid: highest surface {highest:+.4g} m" in r.stdout, r.stdout
+
+
+def test_run_says_what_the_settle_did(tmp_path):
+    """The settle before t = 0 is not in the loop's wall time: the summary says its steps and
+    time, and where the run started when it did not converge."""
+    from tews.cli import format_summary
+
+    lake = {"name": "lake-2d", "dim": 2, "domain": {"x": [0.0, 1.0], "y": [0.0, 0.5]},
+            "bed": {"kind": "slope", "x0": 0.0, "z0": -0.05, "slope_deg": 5.0, "z_min": -0.2},
+            "water": {"level": 0.0}, "numerics": {"spacing": 0.05}, "duration": 0.05,
+            "outputs": {}}
+    path = tmp_path / "lake.json"
+    path.write_text(json.dumps(lake))
+    r = subprocess.run([sys.executable, "-m", "tews.cli", "run", str(path), "-o",
+                        str(tmp_path / "lake.nc"), "--json"], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    settle = summary["settle"]
+    assert settle["steps"] > 0 and settle["converged"] and settle["kept"]
+    assert "settle: still water settled in" in format_summary(summary)
+    stalled = dict(summary, settle=dict(settle, converged=False, kept=False,
+                                        final_speed_m_s=0.5))
+    line = [s for s in format_summary(stalled).splitlines() if "settle" in s][0]
+    assert "without converging" in line and "from the laid state" in line

@@ -41,6 +41,7 @@ import numba as nb
 import numpy as np
 
 from tews.core.kernels import kernel
+from tews.sources.landslide2d import node_grid_gradient
 
 # nodes per smoothing length (the slides' 4, tews.sources.landslide2d, is not needed: dz is
 # smooth, and its kernel sum is what the images balance). Measured, still water round a pier
@@ -136,32 +137,13 @@ def add_box_bed_2d(kind, box_bed, x, y, h, n, ax, ay, dzdh, gravity):
             if xi <= x_lo - reach or xi >= x_hi + reach or yi <= y_lo - reach \
                     or yi >= y_hi + reach:
                 continue
-            nx = int(box_bed[m + B_NX])
-            ny = int(box_bed[m + B_NY])
-            dx = box_bed[m + B_DX]
-            dy = box_bed[m + B_DY]
-            first = start + int(box_bed[m + B_FIRST])
-            a0 = max(int(math.floor((xi - reach - x_lo) / dx - 0.5)), 0)
-            a1 = min(int(math.ceil((xi + reach - x_lo) / dx - 0.5)), nx - 1)
-            b0 = max(int(math.floor((yi - reach - y_lo) / dy - 0.5)), 0)
-            b1 = min(int(math.ceil((yi + reach - y_lo) / dy - 0.5)), ny - 1)
-            for b in range(b0, b1 + 1):
-                ry = yi - (y_lo + (b + 0.5) * dy)
-                row = first + b * nx
-                for a in range(a0, a1 + 1):
-                    wq = box_bed[row + a]
-                    if wq == 0.0:
-                        continue
-                    rx = xi - (x_lo + (a + 0.5) * dx)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= reach * reach:
-                        continue
-                    r = math.sqrt(r2)
-                    _, dw, dwh = kernel(kind, 2, r, hi)
-                    gh += wq * dwh
-                    if r > 0.0:
-                        gx += wq * dw * rx / r
-                        gy += wq * dw * ry / r
+            sx, sy, sh = node_grid_gradient(kind, xi, yi, hi, reach, x_lo, y_lo,
+                                            int(box_bed[m + B_NX]), int(box_bed[m + B_NY]),
+                                            box_bed[m + B_DX], box_bed[m + B_DY], box_bed,
+                                            start + int(box_bed[m + B_FIRST]), 1.0)
+            gx += sx
+            gy += sy
+            gh += sh
         ax[i] -= gravity * gx
         ay[i] -= gravity * gy
         if with_dh:

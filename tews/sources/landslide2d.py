@@ -115,6 +115,42 @@ def slide_nodes_2d(slides_y: np.ndarray, state: np.ndarray, h_min: float):
     return wide, (np.concatenate(weights) if weights else np.zeros(0))
 
 
+@nb.njit(cache=True, inline="always")
+def node_grid_gradient(kind, xi, yi, hi, reach, x_lo, y_lo, nx, ny, dx, dy, node_w, first,
+                       scale):
+    """(d/dx, d/dy, d/dh) at (xi, yi, hi) of scale sum_q w_q W(|x - x_q|, h) over the nodes of
+    a regular grid (node (a, b) at x_lo + (a + 1/2) dx, y_lo + (b + 1/2) dy, weight
+    node_w[first + b nx + a]) within ``reach`` = kappa hi: the quadrature of a kernel-smoothed
+    rise (the slides here; the bed mirrored into a structure, tews.boundaries.structure_bed).
+    Only the nodes of the window round the point are visited."""
+    gx = 0.0
+    gy = 0.0
+    gh = 0.0
+    a0 = max(int(math.floor((xi - reach - x_lo) / dx - 0.5)), 0)
+    a1 = min(int(math.ceil((xi + reach - x_lo) / dx - 0.5)), nx - 1)
+    b0 = max(int(math.floor((yi - reach - y_lo) / dy - 0.5)), 0)
+    b1 = min(int(math.ceil((yi + reach - y_lo) / dy - 0.5)), ny - 1)
+    for b in range(b0, b1 + 1):
+        ry = yi - (y_lo + (b + 0.5) * dy)
+        row = first + b * nx
+        for a in range(a0, a1 + 1):
+            wq = node_w[row + a]
+            if wq == 0.0:
+                continue
+            rx = xi - (x_lo + (a + 0.5) * dx)
+            r2 = rx * rx + ry * ry
+            if r2 >= reach * reach:
+                continue
+            r = math.sqrt(r2)
+            _, dw, dwh = kernel(kind, 2, r, hi)
+            wq *= scale
+            gh += wq * dwh
+            if r > 0.0:
+                gx += wq * dw * rx / r
+                gy += wq * dw * ry / r
+    return gx, gy, gh
+
+
 @nb.njit(cache=True, parallel=True)
 def add_smoothed_slides_2d(kind, state, slides_y, node_w, x, y, h, n, ax, ay, dzdh, gravity):
     """ax, ay += -g grad zbar_s; dzdh += d zbar_s / dh, at each particle's own h (module doc).
@@ -142,30 +178,11 @@ def add_smoothed_slides_2d(kind, state, slides_y, node_w, x, y, h, n, ax, ay, dz
             dx = slides_y[k, SY_DX]
             dy = slides_y[k, SY_DY]
             first = int(slides_y[k, SY_FIRST])
-            x_lo = x_c - half
-            y_lo = y0 - halfw
-            a0 = max(int(math.floor((xi - reach - x_lo) / dx - 0.5)), 0)
-            a1 = min(int(math.ceil((xi + reach - x_lo) / dx - 0.5)), nx - 1)
-            b0 = max(int(math.floor((yi - reach - y_lo) / dy - 0.5)), 0)
-            b1 = min(int(math.ceil((yi + reach - y_lo) / dy - 0.5)), ny - 1)
-            for b in range(b0, b1 + 1):
-                ry = yi - (y_lo + (b + 0.5) * dy)
-                row = first + b * nx
-                for a in range(a0, a1 + 1):
-                    wq = node_w[row + a]
-                    if wq == 0.0:
-                        continue
-                    rx = xi - (x_lo + (a + 0.5) * dx)
-                    r2 = rx * rx + ry * ry
-                    if r2 >= reach * reach:
-                        continue
-                    r = math.sqrt(r2)
-                    _, dw, dwh = kernel(kind, 2, r, hi)
-                    wq *= peak
-                    gh += wq * dwh
-                    if r > 0.0:
-                        gx += wq * dw * rx / r
-                        gy += wq * dw * ry / r
+            sx, sy, sh = node_grid_gradient(kind, xi, yi, hi, reach, x_c - half, y0 - halfw,
+                                            nx, ny, dx, dy, node_w, first, peak)
+            gx += sx
+            gy += sy
+            gh += sh
         ax[i] -= gravity * gx
         ay[i] -= gravity * gy
         dzdh[i] += gh
