@@ -100,6 +100,8 @@ def public(row, include_scenario: bool = False) -> dict:
             "structures": summary.get("structures"),
             "transects": summary.get("transects"),  # 2D: run-up along each
             "max_eta_grid_peak": summary.get("max_eta_grid_peak"),  # 2D maxima grid
+            "guards": summary.get("guards"),  # reflections: particles put back, counted
+            "settle": summary.get("settle"),  # still water's settle before t = 0, if any
             "file_size": m["file_size"],
         }
     out["estimate"] = estimate_view(m)

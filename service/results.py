@@ -98,6 +98,18 @@ def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0
         out["tews_version"] = str(attrs["tews_version"])
     if "lattice_stable" in attrs:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(attrs["lattice_stable"])
+    # the guards' counts (a health figure: particles a step carried past a wall or into a
+    # structure, put back), and the still water's settle before t = 0, which wall_time_s
+    # (the loop) does not count
+    guards = {k: int(attrs[k]) for k in ("wall_reflections", "structure_reflections")
+              if k in attrs}
+    if guards:
+        out["guards"] = guards
+    if int(attrs.get("settle_steps", 0) or 0) > 0:
+        out["settle"] = {"steps": int(attrs["settle_steps"]),
+                         "time_s": _f(attrs.get("settle_time_s", 0.0)),
+                         "converged": bool(attrs.get("settle_converged", 1)),
+                         "kept": bool(attrs.get("settle_kept", 1))}
     # 1D's shoreline, or in 2D the extremes over the transects (each is in "transects")
     out["max_runup"], out["min_runup"] = _runup_extremes(ds)
     if "transect" in ds.coords and "max_runup" in ds:

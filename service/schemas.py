@@ -85,6 +85,14 @@ class Results(BaseModel):
                           "min_runup above are the extremes over them")
     max_eta_grid_peak: float | None = Field(None, description="2D: the maxima grid's highest "
                                                                "surface (m)")
+    guards: dict[str, int] | None = Field(
+        None, description="wall_reflections, structure_reflections: particles a step carried "
+                          "past a wall or into a structure, put back and counted (a health "
+                          "figure)")
+    settle: dict[str, Any] | None = Field(
+        None, description="the still water's settle before t = 0, when it ran: steps, time_s "
+                          "(not in timings.wall_time_s), converged, kept (false: the run "
+                          "started from the laid state)")
     file_size: int | None = None
 
 

@@ -134,6 +134,10 @@ def test_2d_result_through_the_service(server, tmp_path):
         np.testing.assert_allclose(np.array([_values(row) for row in grid["values"]]),
                                    ds["max_eta"].values, equal_nan=True)
         assert maxima["structures"][0]["max_abs_force_x"] == float(np.abs(ds["force_x"]).max())
+        guards = st["results"]["guards"]
+        assert guards["structure_reflections"] == int(ds.attrs["structure_reflections"])
+        assert guards["wall_reflections"] == int(ds.attrs["wall_reflections"])
+        assert (st["results"]["settle"] is not None) == (int(ds.attrs.get("settle_steps", 0)) > 0)
 
 
 def test_same_scenario_twice_one_id_one_run(server):
