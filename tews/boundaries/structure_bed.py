@@ -40,6 +40,7 @@ import math
 import numba as nb
 import numpy as np
 
+from tews.boundaries.structures import _grid_cell, box_grid
 from tews.core.kernels import kernel
 from tews.sources.landslide2d import node_grid_gradient
 
@@ -114,24 +115,47 @@ def box_bed_nodes(boxes: np.ndarray, bounds, is_wall, point_bed, h_min: float) -
                            *weights])
 
 
+@nb.njit(cache=True)
+def _block_grid(box_bed, h, n, kappa):
+    """The box grid (tews.boundaries.structures.box_grid) over the packed blocks, grown by the
+    largest support: each particle then visits only the blocks listed in its cell (in
+    increasing order, the order of a scan over all of them), not every block."""
+    n_blocks = int(box_bed[0])
+    rects = np.zeros((n_blocks, 5))
+    for k in range(n_blocks):
+        rects[k, :4] = box_bed[1 + BLOCK * k:5 + BLOCK * k]
+    h_top = 0.0
+    for i in range(n):
+        h_top = max(h_top, h[i])
+    return box_grid(rects, kappa * h_top)
+
+
 @nb.njit(cache=True, parallel=True)
 def add_box_bed_2d(kind, box_bed, x, y, h, n, ax, ay, dzdh, gravity):
     """ax, ay += -g grad zbar_box; dzdh += d zbar_box / dh (where dzdh has room), at each
-    particle's own h: the smoothed dz of every block whose nodes its support reaches, over the
-    nodes within that support only (module docstring; ``box_bed`` from box_bed_nodes)."""
+    particle's own h: the smoothed dz of every block whose nodes its support reaches (found
+    through ``_block_grid``), over the nodes within that support only (module docstring;
+    ``box_bed`` from box_bed_nodes). 100 boxes on a slope in 40,000 columns, one thread: 4.7
+    ms an evaluation scanning every block for every particle."""
     kappa = 3.0 if kind == 0 else 2.0
     n_blocks = int(box_bed[0])
     start = 1 + BLOCK * n_blocks  # the weights
     with_dh = dzdh.shape[0] >= n
+    meta, cstart, members = _block_grid(box_bed, h, n, kappa)
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
     for i in nb.prange(n):
         xi = x[i]
         yi = y[i]
+        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, xi, yi)
+        if c < 0:
+            continue  # no block within reach
         hi = h[i]
         reach = kappa * hi
         gx = 0.0
         gy = 0.0
         gh = 0.0
-        for k in range(n_blocks):
+        for slot in range(cstart[c], cstart[c + 1]):
+            k = members[slot]
             m = 1 + BLOCK * k
             x_lo, x_hi, y_lo, y_hi = box_bed[m], box_bed[m + 1], box_bed[m + 2], box_bed[m + 3]
             if xi <= x_lo - reach or xi >= x_hi + reach or yi <= y_lo - reach \
@@ -157,10 +181,16 @@ def box_bed_rise_2d(kind, box_bed, x, y, h, n, z_out):
     kappa = 3.0 if kind == 0 else 2.0
     n_blocks = int(box_bed[0])
     start = 1 + BLOCK * n_blocks
+    meta, cstart, members = _block_grid(box_bed, h, n, kappa)
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
     for i in nb.prange(n):
+        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, x[i], y[i])
+        if c < 0:
+            continue
         reach = kappa * h[i]
         z = 0.0
-        for k in range(n_blocks):
+        for slot in range(cstart[c], cstart[c + 1]):
+            k = members[slot]
             m = 1 + BLOCK * k
             x_lo, y_lo = box_bed[m], box_bed[m + 2]
             if x[i] <= x_lo - reach or x[i] >= box_bed[m + 1] + reach \
