@@ -23,7 +23,7 @@ faces on a side of the domain excluded: the same weights as the images', without
 presence, which is 1 where water surrounds a box; a face without water has no images near
 it to balance). The difference dz = z_in - z_b is added to the bed the columns feel as a
 kernel-smoothed rise, by quadrature on a fixed grid of nodes inside each box (NODES_PER_H per
-smoothing length, as a slide has, tews.sources.landslide2d):
+smoothing length: a slide's quadrature, tews.sources.landslide2d, at half its density):
 
     zbar(x, h) += sum_q w_q W(|x - x_q|, h),   w_q = dz(x_q) times the node's area,
 
@@ -32,6 +32,12 @@ and the force is its exact gradient -g grad, its h-derivative joining the pressu
 computed (the dam break on the column is unchanged, bitwise). The surface the outputs report
 (tews.simulation2d.column_bed) adds the same smoothed rise, so still water beside a box reads
 level.
+
+Not covered: a slide's rise is not mirrored (the static bed only); the blend has no presence,
+so a box thinner than two supports with water on one side gets the dry face's mirror share in
+its far half (the images do not); and the FIRE settle still stalls round a pier on a beach
+with its shoreline (particles crept onto the faces near the pier's end, where their own
+images give no normal push), so such a run starts from the laid state (session 15's note).
 """
 from __future__ import annotations
 
