@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from tews.outputs.dataset import settle_summary
+
 UNITS = {"time": "s", "eta": "m", "depth": "m", "u": "m/s", "v": "m/s", "shoreline_x": "m",
          "runup": "m", "force_x": "N", "force_y": "N", "x": "m", "y": "m", "max_eta": "m"}
 GAUGE_VARIABLES = ("eta", "depth", "u", "v")
@@ -105,11 +107,9 @@ def summarize(ds, arrival_fraction: float = 0.05, arrival_threshold_m: float = 0
               if k in attrs}
     if guards:
         out["guards"] = guards
-    if int(attrs.get("settle_steps", 0) or 0) > 0:
-        out["settle"] = {"steps": int(attrs["settle_steps"]),
-                         "time_s": _f(attrs.get("settle_time_s", 0.0)),
-                         "converged": bool(attrs.get("settle_converged", 1)),
-                         "kept": bool(attrs.get("settle_kept", 1))}
+    settle = settle_summary(attrs)
+    if settle:
+        out["settle"] = settle
     # 1D's shoreline, or in 2D the extremes over the transects (each is in "transects")
     out["max_runup"], out["min_runup"] = _runup_extremes(ds)
     if "transect" in ds.coords and "max_runup" in ds:

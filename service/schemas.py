@@ -92,7 +92,7 @@ class Results(BaseModel):
     settle: dict[str, Any] | None = Field(
         None, description="the still water's settle before t = 0, when it ran: steps, time_s "
                           "(not in timings.wall_time_s), converged, kept (false: the run "
-                          "started from the laid state)")
+                          "started from the laid state), final_speed_m_s, failure")
     file_size: int | None = None
 
 

@@ -110,6 +110,8 @@ def summarize(ds, path=None) -> dict:
     service.results.summarize)."""
     import numpy as np
 
+    from tews.outputs.dataset import settle_summary
+
     a = ds.attrs
     out = {
         "status": "done",
@@ -130,13 +132,9 @@ def summarize(ds, path=None) -> dict:
         "min_depth_m": a.get("min_depth_m"),
         "effects_ran": a.get("effects_ran", ""),
     }
-    if a.get("settle_steps"):  # the still water's settle before t = 0 (not in wall_time_s)
-        out["settle"] = {"steps": int(a["settle_steps"]),
-                         "time_s": round(float(a.get("settle_time_s", 0.0)), 3),
-                         "converged": bool(a.get("settle_converged", 1)),
-                         "kept": bool(a.get("settle_kept", 1)),
-                         "final_speed_m_s": _finite(a.get("settle_final_speed_m_s", 0.0)),
-                         "failure": str(a.get("settle_failure", ""))}
+    settle = settle_summary(a)  # the still water's settle before t = 0 (not in wall_time_s)
+    if settle:
+        out["settle"] = settle
     if "lattice_stable" in a:  # 2D: tews.lattice.square_lattice_stable
         out["lattice_stable"] = bool(a["lattice_stable"])
     if "max_runup" in ds and ds["max_runup"].ndim == 0:  # 1D: one shoreline

@@ -471,7 +471,7 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
         run.slides = slides
         run.config[[ig.C_DAMP, ig.C_FIRE, ig.C_FIRE_ALPHA, ig.C_FIRE_POS]] = 0.0
     converged = not failure and below(SETTLED_SPEED, SETTLED_ACCELERATION)
-    kept = not (failure or not below(KEEP_SPEED, KEEP_ACCELERATION))
+    kept = not failure and below(KEEP_SPEED, KEEP_ACCELERATION)
     if not kept:
         # no equilibrium near (an unstable lattice, a still slide): the laid state is the
         # better start (measured on enet-grilli with the former slide force: the unfinished

@@ -47,8 +47,7 @@ import numba as nb
 import numpy as np
 
 from tews.boundaries.structures import _grid_cell, box_grid
-from tews.core.kernels import kernel
-from tews.sources.landslide2d import node_grid_gradient
+from tews.sources.landslide2d import node_grid_sum
 
 # nodes per smoothing length (the slides' 4, tews.sources.landslide2d, is not needed: dz is
 # smooth, and its kernel sum is what the images balance). Measured, still water round a pier
@@ -75,6 +74,7 @@ def box_bed_nodes(boxes: np.ndarray, bounds, is_wall, point_bed, h_min: float) -
     tews.boundaries.structures.add_structure_images), over the walls' mirrored bed."""
     tol = 1e-9 * (bounds[1] - bounds[0] + bounds[3] - bounds[2])
     blocks, weights = [], []
+    first = 0  # the next block's first node among the weights
     for s in range(boxes.shape[0]):
         x0, x1, y0, y1, eps = boxes[s, :5]
         nx = max(int(math.ceil((x1 - x0) * NODES_PER_H / h_min)), 2)
@@ -113,8 +113,9 @@ def box_bed_nodes(boxes: np.ndarray, bounds, is_wall, point_bed, h_min: float) -
                     mine.append(((a0, a1, 2 * wall - b1, 2 * wall - b0), g[::-1, :],
                                  (in_x, True)))
         for (a0, a1, b0, b1), g, _ in mine:
-            blocks.append([a0, a1, b0, b1, nx, ny, dx, dy, sum(w.size for w in weights)])
+            blocks.append([a0, a1, b0, b1, nx, ny, dx, dy, first])
             weights.append(np.ascontiguousarray(g).ravel())
+            first += g.size
     if not blocks:
         return np.zeros(0)
     return np.concatenate([[len(blocks)], np.array(blocks, dtype=np.float64).ravel(),
@@ -167,10 +168,10 @@ def add_box_bed_2d(kind, box_bed, x, y, h, n, ax, ay, dzdh, gravity):
             if xi <= x_lo - reach or xi >= x_hi + reach or yi <= y_lo - reach \
                     or yi >= y_hi + reach:
                 continue
-            sx, sy, sh = node_grid_gradient(kind, xi, yi, hi, reach, x_lo, y_lo,
-                                            int(box_bed[m + B_NX]), int(box_bed[m + B_NY]),
-                                            box_bed[m + B_DX], box_bed[m + B_DY], box_bed,
-                                            start + int(box_bed[m + B_FIRST]), 1.0)
+            _, sx, sy, sh = node_grid_sum(kind, xi, yi, hi, reach, x_lo, y_lo,
+                                          int(box_bed[m + B_NX]), int(box_bed[m + B_NY]),
+                                          box_bed[m + B_DX], box_bed[m + B_DY], box_bed,
+                                          start + int(box_bed[m + B_FIRST]), 1.0)
             gx += sx
             gy += sy
             gh += sh
@@ -190,28 +191,22 @@ def box_bed_rise_2d(kind, box_bed, x, y, h, n, z_out):
     meta, cstart, members = _block_grid(box_bed, h, n, kappa)
     g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
     for i in nb.prange(n):
-        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, x[i], y[i])
+        xi = x[i]
+        yi = y[i]
+        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, xi, yi)
         if c < 0:
             continue
         reach = kappa * h[i]
         z = 0.0
         for slot in range(cstart[c], cstart[c + 1]):
-            k = members[slot]
-            m = 1 + BLOCK * k
-            x_lo, y_lo = box_bed[m], box_bed[m + 2]
-            if x[i] <= x_lo - reach or x[i] >= box_bed[m + 1] + reach \
-                    or y[i] <= y_lo - reach or y[i] >= box_bed[m + 3] + reach:
+            m = 1 + BLOCK * members[slot]
+            x_lo, x_hi, y_lo, y_hi = box_bed[m], box_bed[m + 1], box_bed[m + 2], box_bed[m + 3]
+            if xi <= x_lo - reach or xi >= x_hi + reach or yi <= y_lo - reach \
+                    or yi >= y_hi + reach:
                 continue
-            nx = int(box_bed[m + B_NX])
-            dx = box_bed[m + B_DX]
-            dy = box_bed[m + B_DY]
-            first = start + int(box_bed[m + B_FIRST])
-            for b in range(int(box_bed[m + B_NY])):
-                ry = y[i] - (y_lo + (b + 0.5) * dy)
-                for a in range(nx):
-                    rx = x[i] - (x_lo + (a + 0.5) * dx)
-                    r = math.sqrt(rx * rx + ry * ry)
-                    if r < reach:
-                        w, _, _ = kernel(kind, 2, r, h[i])
-                        z += box_bed[first + b * nx + a] * w
+            zq, _, _, _ = node_grid_sum(kind, xi, yi, h[i], reach, x_lo, y_lo,
+                                        int(box_bed[m + B_NX]), int(box_bed[m + B_NY]),
+                                        box_bed[m + B_DX], box_bed[m + B_DY], box_bed,
+                                        start + int(box_bed[m + B_FIRST]), 1.0)
+            z += zq
         z_out[i] += z

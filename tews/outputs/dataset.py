@@ -51,3 +51,19 @@ def _plain(data: np.ndarray) -> bool:
     if data.dtype.kind in "biuf":
         return data.dtype != np.float16  # xarray indexes float16 as float64
     return data.dtype.kind == "O" and all(isinstance(v, str) for v in data.flat)
+
+
+def settle_summary(attrs) -> dict | None:
+    """What a result's attributes say of the still water's settle before t = 0 (tews run's
+    summary and the service's results both report it; ``wall_time_s`` counts the loop only),
+    or None when no settle ran: steps, time_s, converged, kept (False: the run started from
+    the laid state), final_speed_m_s, failure."""
+    steps = int(attrs.get("settle_steps", 0) or 0)
+    if steps <= 0:
+        return None
+    speed = float(attrs.get("settle_final_speed_m_s", 0.0))
+    return {"steps": steps, "time_s": round(float(attrs.get("settle_time_s", 0.0)), 3),
+            "converged": bool(attrs.get("settle_converged", 1)),
+            "kept": bool(attrs.get("settle_kept", 1)),
+            "final_speed_m_s": speed if np.isfinite(speed) else None,
+            "failure": str(attrs.get("settle_failure", ""))}

@@ -116,13 +116,13 @@ def slide_nodes_2d(slides_y: np.ndarray, state: np.ndarray, h_min: float):
 
 
 @nb.njit(cache=True, inline="always")
-def node_grid_gradient(kind, xi, yi, hi, reach, x_lo, y_lo, nx, ny, dx, dy, node_w, first,
-                       scale):
-    """(d/dx, d/dy, d/dh) at (xi, yi, hi) of scale sum_q w_q W(|x - x_q|, h) over the nodes of
-    a regular grid (node (a, b) at x_lo + (a + 1/2) dx, y_lo + (b + 1/2) dy, weight
+def node_grid_sum(kind, xi, yi, hi, reach, x_lo, y_lo, nx, ny, dx, dy, node_w, first, scale):
+    """(value, d/dx, d/dy, d/dh) at (xi, yi, hi) of scale sum_q w_q W(|x - x_q|, h) over the
+    nodes of a regular grid (node (a, b) at x_lo + (a + 1/2) dx, y_lo + (b + 1/2) dy, weight
     node_w[first + b nx + a]) within ``reach`` = kappa hi: the quadrature of a kernel-smoothed
     rise (the slides here; the bed mirrored into a structure, tews.boundaries.structure_bed).
     Only the nodes of the window round the point are visited."""
+    z = 0.0
     gx = 0.0
     gy = 0.0
     gh = 0.0
@@ -142,13 +142,14 @@ def node_grid_gradient(kind, xi, yi, hi, reach, x_lo, y_lo, nx, ny, dx, dy, node
             if r2 >= reach * reach:
                 continue
             r = math.sqrt(r2)
-            _, dw, dwh = kernel(kind, 2, r, hi)
+            w, dw, dwh = kernel(kind, 2, r, hi)
             wq *= scale
+            z += wq * w
             gh += wq * dwh
             if r > 0.0:
                 gx += wq * dw * rx / r
                 gy += wq * dw * ry / r
-    return gx, gy, gh
+    return z, gx, gy, gh
 
 
 @nb.njit(cache=True, parallel=True)
@@ -178,8 +179,8 @@ def add_smoothed_slides_2d(kind, state, slides_y, node_w, x, y, h, n, ax, ay, dz
             dx = slides_y[k, SY_DX]
             dy = slides_y[k, SY_DY]
             first = int(slides_y[k, SY_FIRST])
-            sx, sy, sh = node_grid_gradient(kind, xi, yi, hi, reach, x_c - half, y0 - halfw,
-                                            nx, ny, dx, dy, node_w, first, peak)
+            _, sx, sy, sh = node_grid_sum(kind, xi, yi, hi, reach, x_c - half, y0 - halfw, nx,
+                                          ny, dx, dy, node_w, first, peak)
             gx += sx
             gy += sy
             gh += sh
