@@ -243,6 +243,50 @@ def test_still_water_round_a_box_stays_at_rest():
     assert ds.attrs["structure_reflections"] == 0
 
 
+def _seeded_still_water(with_pier, until=5.0):
+    """0.2 m of still water on a flat bed (2.5 x 1 m, spacing 0.025 m, quintic 1.3, the
+    laid lattice), every column given a random velocity of 1e-4 m/s (seed 1), optionally a
+    pier 1 x 0.5 m from the y = 0 wall (two convex corners): the largest speed at
+    ``until`` s."""
+    from tews import simulation2d as s2
+    from tews.core import integrator2d as ig
+    from tews.scenario import load_scenario
+
+    run = s2.build_run_2d(load_scenario({
+        "name": "seeded", "dim": 2, "domain": {"x": [0.0, 2.5], "y": [0.0, 1.0]},
+        "bed": {"kind": "flat", "z": -0.2}, "water": {"level": 0.0},
+        "structures": [{"name": "pier", "kind": "box", "x": [1.0, 2.0], "y": [0.0, 0.5]}]
+        if with_pier else [],
+        "numerics": {"spacing": 0.025}, "duration": until, "outputs": {}}))
+    n = run.n
+    rng = np.random.default_rng(1)
+    run.state[ig.U, :n] = 1e-4 * rng.standard_normal(n)
+    run.state[ig.V, :n] = 1e-4 * rng.standard_normal(n)
+    s2.accelerations(run)
+    s2.advance(run, until)
+    return float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max())
+
+
+def test_seeded_noise_in_still_water_dies_away_between_walls():
+    """The control of the convex-corner case below: the same noise without the pier decays
+    (measured 6.9e-5 m/s at 5 s; the largest of the 4,000 nudges is about 4e-4)."""
+    assert _seeded_still_water(False) < 1.5e-4
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured 0.0073 m/s at 5 s (session 16; 2e-4 at 1 s, 0.0022 at 3 s, reflections from "
+    "6 s): a slow oscillatory instability at a box's convex corners, about x2 each 100 steps "
+    "(a wall-to-wall box, with no convex corner, is stable: 2e-4 m/s after 1,200 steps). There a column "
+    "beside one face meets the image of a column beside the other face while that column meets "
+    "its image, at distances that differ to first order once they move: the pair forces are "
+    "not reciprocal. Viscosity alpha 1.0 damps it, 0.3 slows it. The same mode stalls the "
+    "settle round a pier on a beach (docs/validation.md)"))
+def test_seeded_noise_round_a_pier_dies_away():
+    """Still water round a pier from a wall, each column nudged by 1e-4 m/s: the noise must
+    not grow (bound 1.5e-4 m/s at 5 s, as without the pier)."""
+    assert _seeded_still_water(True) < 1.5e-4
+
+
 def test_a_box_off_the_lattice_gets_a_lattice_fitted_to_its_faces():
     """The same box 0.4 and 0.6 spacings off the domain's lattice: the layout fits its cells
     to the faces (tews.setup2d._axis_cells: whole cells between the face lines), so the first
