@@ -255,6 +255,10 @@ class Viscosity(Strict):
 
     alpha: NonNegativeFloat = 0.05
     epsilon: PositiveFloat = 0.01
+    # alpha within 2.5 smoothing lengths of a 2D structure's convex corners, where the mirror
+    # images are not reciprocal and still water is otherwise slowly unstable (tews.boundaries.
+    # structures.corner_viscosity_factors); no higher than alpha: not raised
+    corner_alpha: NonNegativeFloat = 2.0
 
 
 class Physics(Strict):

@@ -160,6 +160,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     config[ig.C_G] = phys.gravity
     config[ig.C_VA] = visc.alpha if visc is not None else 0.0
     config[ig.C_VE] = visc.epsilon if visc is not None else 0.01
+    config[ig.C_CORNER_VA] = visc.corner_alpha if visc is not None else 0.0
     config[ig.C_MANNING] = phys.manning
     config[ig.C_TOL] = num.newton_tolerance
     config[ig.C_XLO], config[ig.C_XHI] = scenario.domain.x

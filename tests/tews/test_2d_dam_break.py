@@ -243,21 +243,24 @@ def test_still_water_round_a_box_stays_at_rest():
     assert ds.attrs["structure_reflections"] == 0
 
 
-def _seeded_still_water(with_pier, until=5.0):
+def _seeded_still_water(with_pier, until=5.0, corner_alpha=None):
     """0.2 m of still water on a flat bed (2.5 x 1 m, spacing 0.025 m, quintic 1.3, the
-    laid lattice), every column given a random velocity of 1e-4 m/s (seed 1), optionally a
-    pier 1 x 0.5 m from the y = 0 wall (two convex corners): the largest speed at
-    ``until`` s."""
+    laid lattice, which is exactly at rest), every column given a random velocity of 1e-4
+    m/s a component (seed 1), optionally a pier 1 x 0.5 m from the y = 0 wall (two convex
+    corners): the largest speed at ``until`` s."""
     from tews import simulation2d as s2
     from tews.core import integrator2d as ig
     from tews.scenario import load_scenario
 
-    run = s2.build_run_2d(load_scenario({
+    scenario = {
         "name": "seeded", "dim": 2, "domain": {"x": [0.0, 2.5], "y": [0.0, 1.0]},
         "bed": {"kind": "flat", "z": -0.2}, "water": {"level": 0.0},
         "structures": [{"name": "pier", "kind": "box", "x": [1.0, 2.0], "y": [0.0, 0.5]}]
         if with_pier else [],
-        "numerics": {"spacing": 0.025}, "duration": until, "outputs": {}}))
+        "numerics": {"spacing": 0.025}, "duration": until, "outputs": {}}
+    if corner_alpha is not None:
+        scenario["physics"] = {"viscosity": {"corner_alpha": corner_alpha}}
+    run = s2.build_run_2d(load_scenario(scenario))
     n = run.n
     rng = np.random.default_rng(1)
     run.state[ig.U, :n] = 1e-4 * rng.standard_normal(n)
@@ -267,24 +270,18 @@ def _seeded_still_water(with_pier, until=5.0):
     return float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max())
 
 
-def test_seeded_noise_in_still_water_dies_away_between_walls():
-    """The control of the convex-corner case below: the same noise without the pier decays
-    (measured 6.9e-5 m/s at 5 s; the largest of the 4,000 nudges is about 4e-4)."""
+def test_seeded_noise_in_still_water_dies_away_round_a_pier():
+    """Still water round a pier from a wall, each column nudged: the noise dies away as it
+    does without the pier (bound 1.5e-4 m/s at 5 s; measured 6.9e-5 m/s with the pier and
+    6.9e-5 without it, the largest of the 4,000 nudges being about 4e-4).
+
+    The control: the mirror images are not reciprocal at a box's convex corners (tews.
+    boundaries.structures.corner_viscosity_factors), and with the viscosity there left at
+    the bulk's alpha 0.05 the noise grows about 2x every 100 steps (measured 0.0073 m/s at
+    5 s, the water running into the pier from 6 s; session 16)."""
     assert _seeded_still_water(False) < 1.5e-4
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "measured 0.0073 m/s at 5 s (session 16; 2e-4 at 1 s, 0.0022 at 3 s, reflections from "
-    "6 s): a slow oscillatory instability at a box's convex corners, about x2 each 100 steps "
-    "(a wall-to-wall box, with no convex corner, is stable: 2e-4 m/s after 1,200 steps). There a column "
-    "beside one face meets the image of a column beside the other face while that column meets "
-    "its image, at distances that differ to first order once they move: the pair forces are "
-    "not reciprocal. Viscosity alpha 1.0 damps it, 0.3 slows it. The same mode stalls the "
-    "settle round a pier on a beach (docs/validation.md)"))
-def test_seeded_noise_round_a_pier_dies_away():
-    """Still water round a pier from a wall, each column nudged by 1e-4 m/s: the noise must
-    not grow (bound 1.5e-4 m/s at 5 s, as without the pier)."""
     assert _seeded_still_water(True) < 1.5e-4
+    assert _seeded_still_water(True, corner_alpha=0.05) > 20 * 1.5e-4
 
 
 def test_a_box_off_the_lattice_gets_a_lattice_fitted_to_its_faces():
@@ -393,9 +390,16 @@ def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
     from tews.simulation2d import simulate_2d
 
     box = {"name": "box", "x": [0.375, 0.625], "y": [0.375, 0.625]}
-    ds, _ = simulate_2d(_water_against_a_box(
+    scene = _water_against_a_box(
         box, [0.0, 1.0], 0.03277, ([0.5, 0.8], [0.5, 0.9], 0.5508), 0.125, 0.125, "variable",
-        0.4, [0.3, 0.4]))
+        0.4, [0.3, 0.4])
+    # with the viscosity raised round the box's corners (physics.viscosity.corner_alpha, session
+    # 16) this film no longer reaches the face within 0.4 s: the scene as the profile found it
+    # keeps the bulk's alpha there, so that a reflection happens
+    ds, _ = simulate_2d(scene)
+    assert ds.attrs["mass_relative_error"] < 1e-12 and not _inside(ds, box)
+    scene["physics"]["viscosity"]["corner_alpha"] = 0.125
+    ds, _ = simulate_2d(scene)
     assert ds.attrs["structure_reflections"] >= 1 and ds.attrs["mass_relative_error"] < 1e-12
     assert not _inside(ds, box)
     # the summary (`tews run`, the service's stored JSON) says so

@@ -166,3 +166,32 @@ def test_the_smoothed_slide_force_is_the_gradient_of_its_smoothed_rise(shape):
         assert abs(-ax[i] - gx) < 1e-6 * scale + 1e-9
         assert abs(-ay[i] - gy) < 1e-6 * scale + 1e-9
         assert abs(dzdh[i] - gh) < 1e-6 * max(abs(gh), 1e-3) + 1e-9
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured 0.098 m/s at 5 s (session 16; 4.8e-4 at 1 s, 0.0022 at 2 s, 0.0145 at 3 s, "
+    "0.2 m/s by 10 s): the settled shoreline (first wet row 2 mm deep) is linearly unstable, "
+    "about x4.5 a second, the growing columns the last wet rows; viscosity alpha 0.5 "
+    "(0.039 m/s at 5 s) does not cure it. It also stalls the settle round a pier on this "
+    "beach once the pier's convex corners are damped (docs/validation.md)"))
+def test_a_settled_shoreline_nudged_by_noise_stays_at_rest():
+    """A plane 6 degree beach with its shoreline (2.5 x 1 m, spacing 0.025 m, quintic 1.3),
+    settled (FIRE converges in about 500 steps: 2.5e-10 m/s), then every column nudged by
+    1e-4 m/s a component (seed 1): the noise must not grow (bound 1.5e-4 m/s at 5 s; in
+    deep still water it decays, tests/tews/test_2d_dam_break.py's seeded basin)."""
+    from tews.scenario import load_scenario
+
+    run = s2.build_run_2d(load_scenario({
+        "name": "beach", "dim": 2, "domain": {"x": [0, 2.5], "y": [0, 1.0]},
+        "bed": {"kind": "slope", "x0": 0.0, "z0": 0.15, "slope_deg": 6.0, "z_min": -0.3},
+        "water": {"level": 0.0}, "numerics": {"spacing": 0.025}, "duration": 5.0,
+        "outputs": {}}))
+    s2.accelerations(run)
+    assert s2.settle_2d(run)["settle_converged"]
+    n = run.n
+    rng = np.random.default_rng(1)
+    run.state[ig.U, :n] = 1e-4 * rng.standard_normal(n)
+    run.state[ig.V, :n] = 1e-4 * rng.standard_normal(n)
+    s2.accelerations(run)
+    s2.advance(run, 5.0)
+    assert np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max() < 1.5e-4

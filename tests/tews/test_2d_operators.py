@@ -184,7 +184,7 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
                            srt["vol"], srt["h"], srt["d"], *inv, inv[2], one, zero, zero, one,
                            np.ascontiguousarray(code[order]), order.copy(),
                            np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
-                           hmax, dil, rows, ax, ay, rate, np.zeros((0, 2)))
+                           hmax, dil, rows, ax, ay, rate, np.zeros((0, 2)), False, one)
             results.append((ax, ay, rate))
     finally:
         nb.set_num_threads(before)
@@ -203,7 +203,7 @@ def test_symmetric_pair_forces_equal_the_gather_formula(seed):
                    srt["vol"], srt["h"], srt["d"], *inv, inv[2], one, zero, zero, one,
                    np.zeros(n, dtype=np.int64), order.copy(),
                    np.ascontiguousarray(cell_of[order]), n, nx, ny, meta, start,
-                   hmax, dil, rows, ax, ay, rate, np.zeros((0, 2)))
+                   hmax, dil, rows, ax, ay, rate, np.zeros((0, 2)), False, one)
     assert abs(np.sum(vol * ax)) <= 1e-13 * np.sum(vol * np.abs(ax))
     assert abs(np.sum(vol * ay)) <= 1e-13 * np.sum(vol * np.abs(ay))
 

@@ -62,6 +62,15 @@ break's quasi-steady force 27.3 -> 30.9 N, peak 38.0 -> 40.4 N); with the dynami
 they are 27.2 and 37.4 N (force RMS 19.7 -> 18.9 %, half the measured peak reached at 0.268
 instead of 0.279 s, Stoker's bore 0.265 s; the peak 0.01 s later, at 0.47 s).
 
+Convex corners (session 16). There the images cannot be reciprocal: a column beside one face
+meets the image of a column beside the other face while that column meets its image, at
+distances equal on the lattice and different to first order once either moves, so the pair
+forces are not the gradient of any energy and still water round the corner was slowly
+unstable with the default quintic 1.3 (1e-4 m/s of noise round a pier grew to 0.0073 m/s in
+5 s). The artificial viscosity is raised within CORNER_REACH smoothing lengths of each convex
+corner (``corner_viscosity_factors``, physics.viscosity.corner_alpha): the same noise then
+decays as without the pier.
+
 Watertightness is guaranteed after every step, as at the walls (tews.core.integrator2d.
 _check_sides): a particle that a drift carried into a box (the push failed to stop it within
 the step) is put back at its mirror across the face it is nearest to, its normal velocity
@@ -754,6 +763,72 @@ def _weight_with_presence(kind, kappa, px, py, x0, x1, y0, y1, face, eps, wet, c
         if g == face:
             mine = e
     return mine / total if total > 0.0 else 0.0
+
+
+# the artificial viscosity's reach round a box's convex corners (corner_viscosity_factors), in
+# smoothing lengths of the column
+CORNER_REACH = 2.5
+
+
+@nb.njit(cache=True)
+def corner_viscosity_factors(boxes, bounds, x, y, h, total, factor, out):
+    """out[k] = ``factor`` for the points within CORNER_REACH h_k of a box's convex corner (a
+    corner whose two faces have water beside them: not on a side of the domain), else 1: the
+    multiplier of the artificial viscosity's alpha there (tews.core.momentum2d.pair_forces_2d
+    takes the larger of a pair's two).
+
+    Why: the mirror images cannot be exactly reciprocal at a convex corner. A column i beside
+    one face meets the image of a column a beside the other face while a meets i's image, at
+    distances equal on the lattice and different to first order once either moves (the
+    mirror of the box across one face reaches into the water beyond the other), so the pair
+    forces there are not the gradient of any energy, and still water round the corner is
+    slowly unstable: 1e-4 m/s of noise round a pier 1 x 0.5 m from a wall, 0.2 m deep, spacing
+    0.025 m, grew about 2x every 100 steps, to 0.0073 m/s in 5 s and into the pier from 6 s,
+    where the same noise without the pier or round a wall-to-wall box decays (6.9e-5 m/s at
+    5 s). Viscosity alpha 1.0 everywhere damped it, 0.3 only slowed it, alpha 0.5 on the pairs
+    with images only slowed it (0.0010 m/s at 5 s); alpha 1.0 within 0.08 m (2.5 h) of the two
+    corners damps it as if the pier were not there (7.1e-5 m/s at 5 s). Session 16; an
+    energy-consistent image scheme that would cure it at the source is on branch
+    consistent-images-exp (docs/validation.md)."""
+    h_top = 0.0
+    for k in range(total):
+        h_top = max(h_top, h[k])
+    meta, cstart, members = box_grid(boxes, CORNER_REACH * h_top)
+    if total >= PARALLEL_LOOPS:
+        _corner_chunks(boxes, bounds, x, y, h, total, factor, out, meta, cstart, members)
+    else:
+        _corner_range(boxes, bounds, x, y, h, factor, out, meta, cstart, members, 0, total)
+
+
+@nb.njit(cache=True, parallel=True)
+def _corner_chunks(boxes, bounds, x, y, h, total, factor, out, meta, cstart, members):
+    for c in nb.prange(STEP_CHUNKS):
+        lo, hi = chunk_span(c, total, STEP_CHUNKS)
+        _corner_range(boxes, bounds, x, y, h, factor, out, meta, cstart, members, lo, hi)
+
+
+@nb.njit(cache=True, inline="always")
+def _corner_range(boxes, bounds, x, y, h, factor, out, meta, cstart, members, lo, hi):
+    """corner_viscosity_factors over points lo .. hi - 1."""
+    g_x, g_y, g_inv, g_nx, g_ny = meta[0], meta[1], meta[2], int(meta[3]), int(meta[4])
+    tol = 1e-9 * (bounds[1] - bounds[0] + bounds[3] - bounds[2])
+    for k in range(lo, hi):
+        out[k] = 1.0
+        c = _grid_cell(g_x, g_y, g_inv, g_nx, g_ny, x[k], y[k])
+        if c < 0:
+            continue
+        reach2 = (CORNER_REACH * h[k]) ** 2
+        for m in range(cstart[c], cstart[c + 1]):
+            s = members[m]
+            x0, x1, y0, y1 = boxes[s, 0], boxes[s, 1], boxes[s, 2], boxes[s, 3]
+            wet_x0 = x0 > bounds[0] + tol
+            wet_x1 = x1 < bounds[1] - tol
+            wet_y0 = y0 > bounds[2] + tol
+            wet_y1 = y1 < bounds[3] - tol
+            for cx, cy, convex in ((x0, y0, wet_x0 and wet_y0), (x1, y0, wet_x1 and wet_y0),
+                                   (x0, y1, wet_x0 and wet_y1), (x1, y1, wet_x1 and wet_y1)):
+                if convex and (x[k] - cx) ** 2 + (y[k] - cy) ** 2 < reach2:
+                    out[k] = factor
 
 
 @nb.njit(cache=True)

@@ -33,7 +33,7 @@ import numba as nb
 import numpy as np
 
 from tews.boundaries.structures import (add_structure_images, add_structure_repulsion,
-                                         reflect_from_structures)
+                                         corner_viscosity_factors, reflect_from_structures)
 from tews.boundaries.structure_bed import add_box_bed_2d
 from tews.boundaries.walls import build_images, image_signs, wall_guard
 from tews.core.bed import smoothed_bed
@@ -54,7 +54,9 @@ N_FIELDS = 14
 EX, EY, EU, EV, EVOL, EH, ED, EA, E00, E01, E10, E11, TX, TY, EIH, EC, EIA, EPW, TW = range(19)
 N_EXT_F = 19
 # TW: a point's volume weight before the sort (1, or a structure image's, tews.boundaries.
-# structures.add_structure_images)
+# structures.add_structure_images). Read only by the sort, so its row then holds EVF, each
+# slot's viscosity factor round the structures' convex corners (corner_viscosity_factors)
+EVF = TW
 ESRC, ECODE, ECELL, TSRC, TCODE, TCELL, ORDER, REALPOS = range(8)
 N_EXT_I = 8
 
@@ -70,8 +72,10 @@ STATUS = {
 GROW = 7  # internal: the extended arrays are too small
 
 (C_G, C_VA, C_VE, C_MANNING, C_TOL, C_XLO, C_XHI, C_YLO, C_YHI, C_CFL, C_DT, C_RHO, C_DAMP,
- C_FIRE, C_FIRE_ALPHA, C_FIRE_POS) = range(16)
-N_CONFIG = 16
+ C_FIRE, C_FIRE_ALPHA, C_FIRE_POS, C_CORNER_VA) = range(17)
+N_CONFIG = 17
+# C_CORNER_VA: the artificial viscosity's alpha round a structure's convex corners (physics.
+# viscosity.corner_alpha; tews.boundaries.structures.corner_viscosity_factors)
 # only while settling (tews.simulation2d.settle_2d), 0 otherwise: C_DAMP, velocity damping per
 # step; C_FIRE, FIRE's starting mixing alpha (``fire_velocities``), with its running alpha and
 # its count of steps since the power was last negative
@@ -247,12 +251,22 @@ def sort_and_solve(state, n, config, flags, ext_f, ext_i, stats, boxes):
     if smallest < stats[S_MIN_DEPTH]:
         stats[S_MIN_DEPTH] = smallest
     _copy_to_images(ext_f, ext_i, total, False)
+    if uses_corner_viscosity(config, flags):
+        corner_viscosity_factors(boxes, bounds, ext_f[EX], ext_f[EY], ext_f[EH], total,
+                                 config[C_CORNER_VA] / config[C_VA], ext_f[EVF])
     if flags[F_CORR] == 1:
         gradient_correction_2d(kind, ext_f[EX], ext_f[EY], ext_f[EVOL], ext_f[EH], ext_f[ED],
                                ext_i[ECODE], ext_i[ECELL], total, nx, ny, meta[G_INVC],
                                cell_start, ext_f[E00], ext_f[E01], ext_f[E10], ext_f[E11])
         _copy_to_images(ext_f, ext_i, total, True)
     return 0, -1, total, meta, nx, ny, cell_start
+
+
+@nb.njit(cache=True, inline="always")
+def uses_corner_viscosity(config, flags):
+    """Whether the viscosity is raised round the structures' convex corners (EVF)."""
+    return (flags[F_STRUCT] == 1 and flags[F_VISC] == 1 and config[C_VA] > 0.0
+            and config[C_CORNER_VA] > config[C_VA])
 
 
 @nb.njit(cache=True)
@@ -276,7 +290,8 @@ def pair_forces(state, config, flags, ext_f, ext_i, total, meta, nx, ny, cell_st
                    ext_f[EH], ext_f[ED], ext_f[EIH], ext_f[EC], ext_f[EIA], weights, ext_f[E00],
                    ext_f[E01], ext_f[E10], ext_f[E11], ext_i[ECODE], ext_i[ESRC], ext_i[ECELL],
                    total, nx, ny, meta, cell_start, cell_hmax, dil, rows, state[AX],
-                   state[AY], state[RATE], box_push)
+                   state[AY], state[RATE], box_push, uses_corner_viscosity(config, flags),
+                   ext_f[EVF])
 
 
 @nb.njit(cache=True)

@@ -112,14 +112,16 @@ def pair_exchange_2d(kind, visc_alpha, visc_eps, use_viscosity, dx, dy, h_i, h_j
 def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_correction, ex, ey,
                    eu, ev, evol, eh, ed, einv_h, ecelerity, einv_alpha, epw, e00, e01, e10, e11,
                    ecode, esrc, ecell, total, nx, ny, meta, cell_start, cell_hmax, dilated,
-                   reach_rows, ax, ay, rate, box_push):
+                   reach_rows, ax, ay, rate, box_push, corner_viscosity, evf):
     """ax[i], ay[i] += pressure and viscous accelerations of each real i; rate[i] = Dd/Dt;
     box_push[b] = -sum V_i a_ij over the pairs of real i with an image of structure b (the
     image code's bits from BOX_CODE_SHIFT, tews.boundaries.structures.add_structure_images):
     the water's push on the box, over rho (summed per chunk, then in chunk order).
 
     ``use_correction`` (a run constant): read the Bonet-Lok matrices e00..e11, else L = I (the
-    matrices are not even loaded). ``cell_hmax``, ``dilated`` and ``reach_rows`` (the largest
+    matrices are not even loaded). ``corner_viscosity``: a pair's viscosity alpha is times the
+    larger of its two slots' factors ``evf`` (raised round the structures' convex corners,
+    tews.boundaries.structures.corner_viscosity_factors), else ``evf`` is not read. ``cell_hmax``, ``dilated`` and ``reach_rows`` (the largest
     ring, K) come from tews.core.cells.cell_reach, ``meta`` from cell_grid.
 
     The walk around i: the cells i reaches itself, as one run of the sorted order per row,
@@ -176,6 +178,7 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
             iai = einv_alpha[k]
             pwi = epw[k]
             vol_i = evol[k]
+            vf_i = evf[k] if corner_viscosity else 1.0
             if use_correction:
                 l00, l01, l10, l11 = e00[k], e01[k], e10[k], e11[k]
             else:
@@ -241,8 +244,9 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
                     m00, m01, m10, m11 = e00[s], e01[s], e10[s], e11[s]
                 else:
                     m00, m01, m10, m11 = 1.0, 0.0, 0.0, 1.0
+                va = visc_alpha * max(vf_i, evf[s]) if corner_viscosity else visc_alpha
                 fix, fiy, fjx, fjy, ri, rj = pair_exchange_2d(
-                    kind, visc_alpha, visc_eps, use_viscosity, dx, dy, hi,
+                    kind, va, visc_eps, use_viscosity, dx, dy, hi,
                     eh[s], ihi, einv_h[s], ui - eu[s], vi - ev[s], di, ed[s], ci_, ecelerity[s],
                     pwi, epw[s], l00, l01, l10, l11, m00, m01, m10, m11,
                     half_g, vol_i, evol[s])
