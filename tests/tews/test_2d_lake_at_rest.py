@@ -171,7 +171,9 @@ def test_the_smoothed_slide_force_is_the_gradient_of_its_smoothed_rise(shape):
 @pytest.mark.xfail(strict=True, reason=(
     "measured 0.098 m/s at 5 s (session 16; 4.8e-4 at 1 s, 0.0022 at 2 s, 0.0145 at 3 s, "
     "0.2 m/s by 10 s): the settled shoreline (first wet row 2 mm deep) is linearly unstable, "
-    "about x4.5 a second, the growing columns the last wet rows; viscosity alpha 0.5 "
+    "about x4.5 a second, the growing columns the last wet rows; from round-off alone, not "
+    "nudged, the settled beach reaches 9e-9 m/s at 8 s, 1e-5 at 12 s, 0.17 m/s at 20 s; "
+    "viscosity alpha 0.5 "
     "(0.039 m/s at 5 s) does not cure it. It also stalls the settle round a pier on this "
     "beach once the pier's convex corners are damped (docs/validation.md)"))
 def test_a_settled_shoreline_nudged_by_noise_stays_at_rest():
