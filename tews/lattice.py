@@ -45,6 +45,25 @@ CASE_KERNEL_2D = ("quintic", 1.25)
 CASE_H_FACTOR = {"quintic": 1.25, "johnson": 1.18, "wendland": 0.96, "cubic": 0.88}
 
 
+# Still water round a structure's convex corner (2D boxes, tews.boundaries.structures.
+# corner_viscosity_factors): the mirror images are not reciprocal there, and for the quintic in
+# its upper window the water is slowly unstable (1e-4 m/s of noise round a pier, flat bed 0.2 m
+# deep, spacing 0.025 m, bulk alpha 0.05: 0.0073 m/s at 5 s for h_factor 1.3, 0.015 m/s at
+# 10 s and 423 structure reflections by 15 s for 1.25). Measured stable without help (the same
+# noise decays to 4.3-5.7e-5 m/s at 15 s): Johnson 1.18, Wendland 0.96, cubic 0.88, quintic 0.9
+# (session 16). Where unstable, the viscosity's alpha is raised to CORNER_ALPHA round the
+# corners by default (physics.viscosity.corner_alpha: 1.0 left a slow regrowth after 13 s).
+CORNER_ALPHA = 2.0
+
+
+def convex_corners_need_viscosity(kernel: str, h_factor: float) -> bool:
+    """Whether still water round a convex corner is unstable for (kernel, h_factor) without the
+    raised viscosity (CORNER_ALPHA's comment: measured for the quintic from 1.25 up; other
+    kernels at their stable windows' centres and the quintic at 0.9 are stable). An h_factor
+    not measured counts as needing it when it is the quintic's at 1.2 or more."""
+    return kernel == "quintic" and h_factor >= 1.2 - 1e-9
+
+
 def square_lattice_stable(kernel: str, h_factor: float) -> bool:
     """Whether still water on the square lattice stays still for this kernel and h_factor
     (inside a window of ``SQUARE_LATTICE_STABLE``; a value between two measured h_factors

@@ -256,9 +256,11 @@ class Viscosity(Strict):
     alpha: NonNegativeFloat = 0.05
     epsilon: PositiveFloat = 0.01
     # alpha within 2.5 smoothing lengths of a 2D structure's convex corners, where the mirror
-    # images are not reciprocal and still water is otherwise slowly unstable (tews.boundaries.
-    # structures.corner_viscosity_factors); no higher than alpha: not raised
-    corner_alpha: NonNegativeFloat = 2.0
+    # images are not reciprocal (tews.boundaries.structures.corner_viscosity_factors); None:
+    # tews.lattice.CORNER_ALPHA where still water there is otherwise unstable (the quintic from
+    # h_factor 1.2: tews.lattice.convex_corners_need_viscosity), else alpha (no raise); no
+    # higher than alpha: not raised
+    corner_alpha: NonNegativeFloat | None = None
 
 
 class Physics(Strict):

@@ -70,7 +70,8 @@ from tews.outputs import dense, runup2d
 from tews.outputs.dense import lerp_outputs
 from tews.outputs.sample2d import sample_walled_2d
 from tews.scenario import Scenario, load_scenario
-from tews.lattice import SQUARE_LATTICE_STABLE, square_lattice_stable
+from tews.lattice import (CORNER_ALPHA, SQUARE_LATTICE_STABLE, convex_corners_need_viscosity,
+                          square_lattice_stable)
 from tews.setup2d import (FACE_OFFSET_TOLERANCE, check_transects, lattice_sum_2d, layout_2d,
                           structure_face_offsets)
 from tews.simulation import (RHO, _output_times, is_still_water, kernel_moments,
@@ -160,7 +161,7 @@ def build_run_2d(scenario: Scenario) -> Run2D:
     config[ig.C_G] = phys.gravity
     config[ig.C_VA] = visc.alpha if visc is not None else 0.0
     config[ig.C_VE] = visc.epsilon if visc is not None else 0.01
-    config[ig.C_CORNER_VA] = visc.corner_alpha if visc is not None else 0.0
+    config[ig.C_CORNER_VA] = corner_alpha(scenario)
     config[ig.C_MANNING] = phys.manning
     config[ig.C_TOL] = num.newton_tolerance
     config[ig.C_XLO], config[ig.C_XHI] = scenario.domain.x
@@ -884,6 +885,21 @@ def simulate_2d(scenario: Scenario | dict | str, progress=None,
                 checkpoint_every=checkpoint_every, checkpoint_dir=checkpoint_dir)
 
 
+def corner_alpha(scenario: Scenario) -> float:
+    """The viscosity's alpha round the structures' convex corners: physics.viscosity.corner_alpha
+    as given, else tews.lattice.CORNER_ALPHA where the kernel and h_factor need it
+    (tews.lattice.convex_corners_need_viscosity), else the bulk's alpha; 0 without viscosity."""
+    visc = scenario.physics.viscosity
+    if visc is None:
+        return 0.0
+    if visc.corner_alpha is not None:
+        return visc.corner_alpha
+    num = scenario.numerics
+    if convex_corners_need_viscosity(num.kernel, num.h_factor):
+        return max(CORNER_ALPHA, visc.alpha)
+    return visc.alpha
+
+
 def lattice_message(scenario: Scenario) -> str | None:
     """What to tell the user when the scenario's (kernel, h_factor) leaves the square lattice of
     still water unstable (None when it is stable)."""
@@ -1034,6 +1050,7 @@ def _run(scenario: Scenario, progress=None, compile_seconds: float = 0.0,
                                            default=0.0)),
         "lattice_stable": int(square_lattice_stable(scenario.numerics.kernel,
                                                     scenario.numerics.h_factor)),
+        "corner_alpha": float(corner_alpha(scenario)),
         "mass_initial_kg": float(mass0),
         "mass_final_kg": float(mass1),
         "mass_outflow_kg": float(run.config[ig.C_RHO] * out_volume),

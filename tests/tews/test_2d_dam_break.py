@@ -270,6 +270,32 @@ def _seeded_still_water(with_pier, until=5.0, corner_alpha=None):
     return float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max())
 
 
+def test_the_corners_viscosity_is_raised_where_the_kernel_needs_it():
+    """physics.viscosity.corner_alpha: as given; by default tews.lattice.CORNER_ALPHA for the
+    quintic from h_factor 1.2 (measured unstable round a convex corner without it), the
+    bulk's alpha for the kernels measured stable (Johnson 1.18: the dam break keeps its
+    0.5); 0 without viscosity. The result records it (``corner_alpha``)."""
+    from tews.lattice import CORNER_ALPHA
+    from tews.scenario import load_scenario
+    from tews.simulation2d import corner_alpha
+
+    def alpha(kernel, h_factor, viscosity=None):
+        sc = _still_water_round_a_box([0.4, 0.6], [0.4, 0.6])
+        sc["numerics"].update(kernel=kernel, h_factor=h_factor)
+        if viscosity is not False:
+            sc["physics"] = {"viscosity": viscosity or {}}
+        else:
+            sc["physics"] = {"viscosity": None}
+        return corner_alpha(load_scenario(sc))
+
+    assert alpha("quintic", 1.3) == alpha("quintic", 1.25) == CORNER_ALPHA == 2.0
+    assert alpha("quintic", 0.9) == alpha("johnson", 1.18) == alpha("wendland", 0.96) == 0.05
+    assert alpha("quintic", 1.3, {"alpha": 3.0}) == 3.0  # never below the bulk's
+    assert alpha("johnson", 1.18, {"corner_alpha": 1.5}) == 1.5
+    assert alpha("quintic", 1.3, False) == 0.0
+    assert corner_alpha(load_scenario(get_case("dam-break-structure"))) == 0.5
+
+
 def test_seeded_noise_in_still_water_dies_away_round_a_pier():
     """Still water round a pier from a wall, each column nudged: the noise dies away as it
     does without the pier (bound 1.5e-4 m/s at 5 s; measured 6.9e-5 m/s with the pier and
@@ -390,16 +416,9 @@ def test_a_thin_film_creeping_at_a_face_is_reflected_not_let_in():
     from tews.simulation2d import simulate_2d
 
     box = {"name": "box", "x": [0.375, 0.625], "y": [0.375, 0.625]}
-    scene = _water_against_a_box(
+    ds, _ = simulate_2d(_water_against_a_box(
         box, [0.0, 1.0], 0.03277, ([0.5, 0.8], [0.5, 0.9], 0.5508), 0.125, 0.125, "variable",
-        0.4, [0.3, 0.4])
-    # with the viscosity raised round the box's corners (physics.viscosity.corner_alpha, session
-    # 16) this film no longer reaches the face within 0.4 s: the scene as the profile found it
-    # keeps the bulk's alpha there, so that a reflection happens
-    ds, _ = simulate_2d(scene)
-    assert ds.attrs["mass_relative_error"] < 1e-12 and not _inside(ds, box)
-    scene["physics"]["viscosity"]["corner_alpha"] = 0.125
-    ds, _ = simulate_2d(scene)
+        0.4, [0.3, 0.4]))
     assert ds.attrs["structure_reflections"] >= 1 and ds.attrs["mass_relative_error"] < 1e-12
     assert not _inside(ds, box)
     # the summary (`tews run`, the service's stored JSON) says so

@@ -67,9 +67,10 @@ meets the image of a column beside the other face while that column meets its im
 distances equal on the lattice and different to first order once either moves, so the pair
 forces are not the gradient of any energy and still water round the corner was slowly
 unstable with the default quintic 1.3 (1e-4 m/s of noise round a pier grew to 0.0073 m/s in
-5 s). The artificial viscosity is raised within CORNER_REACH smoothing lengths of each convex
-corner (``corner_viscosity_factors``, physics.viscosity.corner_alpha): the same noise then
-decays as without the pier.
+5 s; quintic 1.25 too, Johnson 1.18, Wendland 0.96, cubic 0.88 and quintic 0.9 not). There
+the artificial viscosity is raised within CORNER_REACH smoothing lengths of each convex corner
+(``corner_viscosity_factors``, physics.viscosity.corner_alpha, tews.lattice.CORNER_ALPHA): the
+same noise then decays as without the pier.
 
 Watertightness is guaranteed after every step, as at the walls (tews.core.integrator2d.
 _check_sides): a particle that a drift carried into a box (the push failed to stop it within
@@ -787,9 +788,11 @@ def corner_viscosity_factors(boxes, bounds, x, y, h, total, factor, out):
     where the same noise without the pier or round a wall-to-wall box decays (6.9e-5 m/s at
     5 s). Viscosity alpha 1.0 everywhere damped it, 0.3 only slowed it, alpha 0.5 on the pairs
     with images only slowed it (0.0010 m/s at 5 s); alpha 1.0 within 0.08 m (2.5 h) of the two
-    corners damps it as if the pier were not there (7.1e-5 m/s at 5 s). Session 16; an
-    energy-consistent image scheme that would cure it at the source is on branch
-    consistent-images-exp (docs/validation.md)."""
+    corners damped it to 3.5e-5 m/s at 13 s, then it regrew slowly (1.3e-4 m/s at 20 s); 2.0
+    (tews.lattice.CORNER_ALPHA) keeps it decaying as if the pier were not there (6.9e-5 m/s at
+    5 s, 2e-5 at 30 s). Only the quintic in its upper window needs it (tews.lattice.
+    convex_corners_need_viscosity). Session 16; an energy-consistent image scheme that would
+    cure it at the source is on branch consistent-images-exp (docs/validation.md)."""
     h_top = 0.0
     for k in range(total):
         h_top = max(h_top, h[k])

@@ -81,12 +81,7 @@ def scenario(name: str, spacing: float = 0.01, duration: float = 2.0, kernel: st
         "water": {"level": WET_BED, "regions": [{"x": [0.0, GATE], "y": [0.0, WIDTH], "level": DEPTH}]},
         "walls": {"x_min": "wall", "x_max": "wall", "y_min": "wall", "y_max": "wall"},
         "structures": [{"name": "column", "kind": "box", "x": list(COLUMN_X), "y": list(COLUMN_Y)}],
-        # the column's corners keep the bulk's viscosity: with Johnson 1.18 still water round a
-        # convex corner is stable without the raise (physics.viscosity.corner_alpha, measured
-        # in session 16: 1e-4 m/s of noise round a pier decays to 4.5e-5 m/s in 15 s), and
-        # the raise to 2.0 delayed the impact peak by 0.01 s at 0.01 and 0.02 s at 0.005 m
-        "physics": {"gravity": 9.81, "manning": 0.0,
-                    "viscosity": {"alpha": viscosity, "epsilon": 0.01, "corner_alpha": viscosity}},
+        "physics": {"gravity": 9.81, "manning": 0.0, "viscosity": {"alpha": viscosity, "epsilon": 0.01}},
         "numerics": {"spacing": spacing, "kernel": kernel, "h_factor": h_factor, "dt": None,
                      "cfl": cfl, "gradient_correction": False, "volumes": volumes, **numerics},
         "duration": duration,
