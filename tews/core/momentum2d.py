@@ -121,8 +121,9 @@ def pair_forces_2d(kind, gravity, visc_alpha, visc_eps, use_viscosity, use_corre
     ``use_correction`` (a run constant): read the Bonet-Lok matrices e00..e11, else L = I (the
     matrices are not even loaded). ``corner_viscosity``: a pair's viscosity alpha is times the
     larger of its two slots' factors ``evf`` (raised round the structures' convex corners,
-    tews.boundaries.structures.corner_viscosity_factors), else ``evf`` is not read. ``cell_hmax``, ``dilated`` and ``reach_rows`` (the largest
-    ring, K) come from tews.core.cells.cell_reach, ``meta`` from cell_grid.
+    tews.boundaries.structures.corner_viscosity_factors), else ``evf`` is not read.
+    ``cell_hmax``, ``dilated`` and ``reach_rows`` (the largest ring, K) come from
+    tews.core.cells.cell_reach, ``meta`` from cell_grid.
 
     The walk around i: the cells i reaches itself, as one run of the sorted order per row,
     then, out to the dilated ring, only the single cells whose largest h reaches i
