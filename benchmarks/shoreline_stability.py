@@ -120,12 +120,9 @@ def seeded(kernel, h_factor, slope_deg, spacing, until=5.0) -> float:
                                               viscosity=True)))
     s2.accelerations(run)
     s2.settle_2d(run)
-    n = run.n
-    rng = np.random.default_rng(1)
-    run.state[ig.U, :n] = 1e-4 * rng.standard_normal(n)
-    run.state[ig.V, :n] = 1e-4 * rng.standard_normal(n)
-    s2.accelerations(run)
+    s2.nudge(run, 1e-4)
     s2.advance(run, until)
+    n = run.n
     return float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max())
 
 

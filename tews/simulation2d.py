@@ -498,6 +498,18 @@ def settle_2d(run: Run2D, max_steps: int = 3000, chunk: int = 100, method: str =
                                                 run.config[ig.C_RHO])}
 
 
+def nudge(run: Run2D, speed: float, seed: int = 1) -> None:
+    """Give every column a random velocity, each component normal with standard deviation
+    ``speed`` (generator ``seed``), and recompute the accelerations: the perturbation of the
+    still-water stability checks (a structure's convex corners, a settled shoreline:
+    docs/validation.md, benchmarks/shoreline_stability.py)."""
+    n = run.n
+    rng = np.random.default_rng(seed)
+    run.state[ig.U, :n] = speed * rng.standard_normal(n)
+    run.state[ig.V, :n] = speed * rng.standard_normal(n)
+    accelerations(run)
+
+
 def rest_drift(run: Run2D, t_end: float, every: float = 1.0) -> tuple[float, float]:
     """(largest particle speed sampled every ``every`` s, largest surface change) from now to
     ``t_end``: how far still water strays from rest (the lake-at-rest checks)."""

@@ -262,10 +262,7 @@ def _seeded_still_water(with_pier, until=5.0, corner_alpha=None):
         scenario["physics"] = {"viscosity": {"corner_alpha": corner_alpha}}
     run = s2.build_run_2d(load_scenario(scenario))
     n = run.n
-    rng = np.random.default_rng(1)
-    run.state[ig.U, :n] = 1e-4 * rng.standard_normal(n)
-    run.state[ig.V, :n] = 1e-4 * rng.standard_normal(n)
-    s2.accelerations(run)
+    s2.nudge(run, 1e-4)
     s2.advance(run, until)
     return float(np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max())
 

@@ -191,9 +191,6 @@ def test_a_settled_shoreline_nudged_by_noise_stays_at_rest():
     s2.accelerations(run)
     assert s2.settle_2d(run)["settle_converged"]
     n = run.n
-    rng = np.random.default_rng(1)
-    run.state[ig.U, :n] = 1e-4 * rng.standard_normal(n)
-    run.state[ig.V, :n] = 1e-4 * rng.standard_normal(n)
-    s2.accelerations(run)
+    s2.nudge(run, 1e-4)
     s2.advance(run, 5.0)
     assert np.hypot(run.state[ig.U, :n], run.state[ig.V, :n]).max() < 1.5e-4
