@@ -36,8 +36,9 @@ level.
 Not covered: a slide's rise is not mirrored (the static bed only); the blend has no presence,
 so a box thinner than two supports with water on one side gets the dry face's mirror share in
 its far half (the images do not); and the FIRE settle still stalls round a pier on a beach
-with its shoreline (particles crept onto the faces near the pier's end, where their own
-images give no normal push), so such a run starts from the laid state (session 15's note).
+with its shoreline, so such a run starts from the laid state: session 16 traced the stall to
+the pier's convex corners (now damped: tews.boundaries.structures.corner_viscosity_factors)
+and then to the shoreline's own instability (docs/validation.md).
 """
 from __future__ import annotations
 
